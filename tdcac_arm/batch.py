@@ -20,12 +20,13 @@ import numpy as np
 import pinocchio as pin
 
 from ._kernels import batch_begin, batch_end, batch_lcp
-from .controllers.base import Controller, Observation
-from .errors import ConfigError, TdcacError
+from .controllers.base import Controller
+from .errors import ConfigError, DivergenceError, TdcacError
 from .plant import Plant
+from .result import summary_row
 from .robot import Robot
-from .sensors import DifferenceEstimator, Encoder
-from .simulation import SimOptions, divergence_reason
+from .sensors import Encoder
+from .simulation import SampledLoop, SimOptions, divergence_reason
 from .trajectory import Trajectory
 
 __all__ = ["BatchPlant", "stack_controllers", "simulate_batch"]
@@ -83,7 +84,7 @@ class BatchPlant:
 
 
 def stack_controllers(controllers: Sequence[Controller]) -> Controller:
-    """One controller whose per-joint arrays are the runs' stacked to (B, n).
+    """One controller whose gains (``gain_names``) are the runs' stacked to (B, n).
 
     All must be the same decentralised class (TDE family, PID)."""
     first = controllers[0]
@@ -91,9 +92,8 @@ def stack_controllers(controllers: Sequence[Controller]) -> Controller:
         raise ConfigError("batch controllers", sorted({type(c).__name__ for c in controllers}),
                           "one decentralised controller type (TDE family or PID) per batch")
     out = copy.copy(first)
-    for key, val in vars(first).items():
-        if isinstance(val, np.ndarray) and val.shape == (first.n,):
-            setattr(out, key, np.stack([getattr(c, key) for c in controllers]))
+    for gain in first.gain_names:
+        setattr(out, gain, np.stack([getattr(c, gain) for c in controllers]))
     return out
 
 
@@ -101,9 +101,9 @@ def simulate_batch(robot: Robot, controllers: Sequence[Controller], trajectory: 
                    duration: float, *, options: SimOptions | None = None,
                    encoder: Encoder | None = None, settle: float = 0.0,
                    threads: int = 1) -> list[dict[str, Any]]:
-    """Run every controller on its own copy of the plant; return per-run metrics:
-    ``max_abs_error``, ``rms_error`` (lists per joint, after ``settle``), ``diverged`` and
-    ``divergence`` (text) for runs that left the error bound."""
+    """Run every controller on its own copy of the plant for ``duration`` s; return per-run
+    rows as :func:`tdcac_arm.result.summary_row` (max and RMS |e| per joint after
+    ``settle`` s, rad or m; divergence)."""
     opts = options or SimOptions()
     B, n = len(controllers), robot.n
     L, sub = opts.period, opts.substeps
@@ -111,47 +111,23 @@ def simulate_batch(robot: Robot, controllers: Sequence[Controller], trajectory: 
     if steps < 1:
         raise ConfigError("duration / L", (duration, L), "must give at least one sample")
     ctl = stack_controllers(controllers)
-    enc = encoder or robot.encoder
-    if enc.delay:
-        raise ConfigError("sensor.delay", enc.delay, "the batch executor has no delay line; "
-                          "use the process executor")
     plant = BatchPlant(robot, L / sub, B, friction=opts.friction, threads=threads)
-    q0 = trajectory.sample(0.0)[0]
-    plant.reset(q0)
-    rngs = [np.random.default_rng(opts.seed) for _ in range(B)]
-    act = robot.actuator
-
-    def read(Qbn: np.ndarray) -> np.ndarray:
-        return enc.read(Qbn, rngs)
-
-    first = read(plant.Q)
-    est = DifferenceEstimator(L, first, opts.velocity_cutoff, opts.acceleration_cutoff)
-    ctl.reset(L)
-    u_prev = np.zeros((B, n))
+    plant.reset(trajectory.sample(0.0)[0])
+    loop = SampledLoop(robot, ctl, trajectory, steps, opts, encoder or robot.encoder, plant.Q,
+                       [np.random.default_rng(opts.seed) for _ in range(B)])
+    gain = robot.actuator.gain
     active = np.ones(B, bool)
-    div: list[str | None] = [None] * B
+    div: list[DivergenceError | None] = [None] * B
     emax_all, esq_all = np.zeros((B, n)), np.zeros((B, n))
     emax, esq = np.zeros((B, n)), np.zeros((B, n))
     count = np.zeros(B)
-    block = 4096
-    limited = bool(np.isfinite(act.limit).any())
     for k in range(steps):
-        t = k * L
-        if k % block == 0:
-            ref = trajectory.sample((np.arange(k, min(k + block, steps)) * L)[:, None])
-        r = k % block
-        q_true = plant.Q
-        y = read(q_true)
-        qdot_est, qddot_prev = est.update(y)
-        q_d, qdot_d, qddot_d = ref[0][r], ref[1][r], ref[2][r]
-        u = ctl.update(Observation(t, y, qdot_est, qddot_prev, q_d, qdot_d, qddot_d, u_prev))
-        u_app = act.saturate(u) if limited else u
-        e = q_d - q_true
+        t, _, _, u, u_app, e = loop.sample(k, plant.Q)
         ae = np.abs(e)
-        bad = active & ~((ae.max(axis=1) <= opts.error_bound) & np.isfinite(u).all(axis=1))
-        for b in np.flatnonzero(bad):
+        # a diverged run is frozen: zero command, its errors no longer counted
+        for b in np.flatnonzero(active & ~loop.within_bounds(ae, u)):
             j, reason = divergence_reason(e[b], u[b], opts.error_bound)
-            div[b] = f"diverged at t = {t:.6g} s on joint {robot.joint_names[j]!r}: {reason}"
+            div[b] = DivergenceError(t, robot.joint_names[j], reason)
             active[b] = False
         u_app = np.where(active[:, None], u_app, 0.0)
         ae = np.where(active[:, None], ae, 0.0)
@@ -161,11 +137,9 @@ def simulate_batch(robot: Robot, controllers: Sequence[Controller], trajectory: 
             np.maximum(emax, ae, out=emax)
             esq += ae * ae
             count += active
-        plant.hold(act.gain * u_app, sub)
-        u_prev = u_app
+        plant.hold(gain * u_app, sub)
+        loop.u_prev = u_app
     if not count.any():  # as Result.metrics: no sample after settle -> all samples
         emax, esq, count = emax_all, esq_all, np.full(B, float(steps))
     rms = np.sqrt(esq / np.maximum(count, 1)[:, None])
-    return [{"max_abs_error": emax[b].tolist(), "rms_error": rms[b].tolist(),
-             "diverged": div[b] is not None, **({"divergence": div[b]} if div[b] else {})}
-            for b in range(B)]
+    return [summary_row(emax[b].tolist(), rms[b].tolist(), div[b]) for b in range(B)]

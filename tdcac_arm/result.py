@@ -13,7 +13,7 @@ import numpy as np
 from .errors import DivergenceError, FormatError
 from .io import atomic_write
 
-__all__ = ["Result", "Metrics", "FORMAT_VERSION"]
+__all__ = ["Result", "Metrics", "summary_row", "FORMAT_VERSION"]
 
 FORMAT_VERSION = 1
 _ARRAYS = ("t", "q", "qdot", "q_ref", "qdot_ref", "command", "applied_command", "applied_torque",
@@ -41,7 +41,17 @@ class Metrics:
     diverged: bool
 
     def to_dict(self) -> dict:
+        """Plain data (metrics.json)."""
         return dict(self.__dict__)
+
+
+def summary_row(max_abs_error: list[float], rms_error: list[float],
+                diverged: DivergenceError | None, **extra: Any) -> dict[str, Any]:
+    """One run's row in ``compare`` and ``sweep`` output: max and RMS |e| per joint (rad or
+    m), any ``extra`` per-joint metrics, ``diverged`` and, for a diverged run, the
+    ``divergence`` text (time, joint, reason)."""
+    return {"max_abs_error": max_abs_error, "rms_error": rms_error, **extra,
+            "diverged": diverged is not None, **({"divergence": str(diverged)} if diverged else {})}
 
 
 @dataclass(frozen=True)
@@ -85,6 +95,8 @@ class Result:
         return out
 
     def metrics(self, settle: float = 0.0, window: float = 0.1) -> Metrics:
+        """Tracking metrics after ``settle`` s; reversal errors within ``window`` s of a
+        reference velocity reversal (see :class:`Metrics`)."""
         e = self.error
         n = e.shape[1]
         mask = self.t >= settle
@@ -106,6 +118,14 @@ class Result:
             effort_rms=np.sqrt((self.applied_torque[mask] ** 2).mean(axis=0)).tolist(),
             command_total_variation=tv.tolist(), settle=settle, window=window,
             diverged=self.diverged is not None)
+
+    def summary(self, settle: float = 0.0, window: float = 0.1,
+                extra: tuple[str, ...] = ()) -> dict[str, Any]:
+        """:func:`summary_row` of this run's :meth:`metrics` (``extra``: further
+        :class:`Metrics` fields to include, e.g. ``("reversal_max_error",)``)."""
+        m = self.metrics(settle=settle, window=window)
+        return summary_row(m.max_abs_error, m.rms_error, self.diverged,
+                           **{k: getattr(m, k) for k in extra})
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:

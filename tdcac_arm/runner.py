@@ -84,12 +84,8 @@ def compare(sc: Scenario, controllers: Iterable[str]) -> dict:
     """The `compare` JSON: per controller, per joint max/RMS error (SI) and divergence."""
     out: dict[str, Any] = {"scenario": sc.name, "joints": sc.robot.joint_names, "controllers": {}}
     for name in controllers:
-        r = sc.run(name)
-        m = r.metrics(settle=sc.settle, window=sc.window)
-        out["controllers"][name] = {
-            "max_abs_error": m.max_abs_error, "rms_error": m.rms_error,
-            "reversal_max_error": m.reversal_max_error, "diverged": m.diverged,
-            **({"divergence": str(r.diverged)} if r.diverged else {})}
+        out["controllers"][name] = sc.run(name).summary(sc.settle, sc.window,
+                                                        extra=("reversal_max_error",))
     return out
 
 
@@ -114,10 +110,7 @@ def _job(args: tuple[str, dict, str]) -> dict:
     scenario, overrides, controller = args
     try:
         sc = load_scenario(scenario, overrides)
-        r = sc.run(controller)
-        m = r.metrics(settle=sc.settle, window=sc.window)
-        return {"params": overrides, "max_abs_error": m.max_abs_error, "rms_error": m.rms_error,
-                "diverged": m.diverged, **({"divergence": str(r.diverged)} if r.diverged else {})}
+        return {"params": overrides, **sc.run(controller).summary(sc.settle, sc.window)}
     except TdcacError as exc:
         return {"params": overrides, "error": str(exc), "diverged": None}
 

@@ -32,7 +32,7 @@ from .robot import Robot
 from .sensors import DifferenceEstimator, Encoder
 from .trajectory import Trajectory
 
-__all__ = ["simulate", "SimOptions", "options_with", "divergence_reason"]
+__all__ = ["simulate", "SimOptions", "SampledLoop", "options_with", "divergence_reason"]
 
 
 @dataclass(frozen=True)
@@ -93,6 +93,61 @@ def divergence_reason(e: np.ndarray, u: np.ndarray, bound: float) -> tuple[int, 
     return joint, f"|error| {abs(e[joint]):.3g} > bound {bound:g}"
 
 
+_REF_BLOCK = 4096  # reference samples computed per vectorised call
+
+
+class SampledLoop:
+    """Steps 1-4 of the module docstring for one sample: the one loop body of
+    :func:`simulate` and of the batch executor (tdcac_arm.batch).
+
+    Arrays are (n,) for one run or (B, n) for B runs stepped together (then ``rng`` is a
+    sequence of B generators and the controller holds (B, n) gains). The caller owns the
+    plant: it passes the true position at each sample, holds ``u_app`` over the period and
+    stores it in :attr:`u_prev` (a batch zeroes the rows of runs it froze).
+    """
+
+    def __init__(self, robot: Robot, controller: Controller, trajectory: Trajectory, steps: int,
+                 opts: SimOptions, encoder: Encoder, q_start: np.ndarray, rng: Any) -> None:
+        self.controller, self.trajectory, self.encoder, self.rng = controller, trajectory, encoder, rng
+        self.period, self.steps, self.error_bound = opts.period, steps, opts.error_bound
+        self.actuator = robot.actuator
+        self._limited = bool(np.isfinite(self.actuator.limit).any())
+        first = encoder.read(q_start, rng)
+        self._pending: deque[np.ndarray] = deque([first] * encoder.delay)  # delay line
+        self.estimator = DifferenceEstimator(opts.period, first, opts.velocity_cutoff,
+                                             opts.acceleration_cutoff)
+        controller.reset(opts.period)
+        self.u_prev = np.zeros_like(first)  # applied command of the previous period
+        self._ref: tuple[np.ndarray, np.ndarray, np.ndarray] = trajectory.sample(
+            (np.arange(0, min(_REF_BLOCK, steps)) * opts.period)[:, None])
+
+    def sample(self, k: int, q_true: np.ndarray) -> tuple[float, np.ndarray, np.ndarray,
+                                                            np.ndarray, np.ndarray, np.ndarray]:
+        """Sample k at t = k L from the true position: ``(t, q_d, qdot_d, u, u_app, e)`` with
+        u the requested and u_app the saturated command (command units) and e = q_d - q."""
+        L = self.period
+        r = k % _REF_BLOCK
+        if r == 0 and k:
+            self._ref = self.trajectory.sample(
+                (np.arange(k, min(k + _REF_BLOCK, self.steps)) * L)[:, None])
+        y = self.encoder.read(q_true, self.rng)
+        if self.encoder.delay:
+            self._pending.append(y)
+            y = self._pending.popleft()
+        qdot_est, qddot_prev = self.estimator.update(y)
+        q_d, qdot_d, qddot_d = self._ref[0][r], self._ref[1][r], self._ref[2][r]
+        t = k * L
+        u = self.controller.update(Observation(t, y, qdot_est, qddot_prev, q_d, qdot_d, qddot_d,
+                                               self.u_prev))
+        u_app = self.actuator.saturate(u) if self._limited else u
+        return t, q_d, qdot_d, u, u_app, q_d - q_true
+
+    def within_bounds(self, abs_e: np.ndarray, u: np.ndarray) -> Any:
+        """Per run: every |e| within the error bound and every command finite (a bool for
+        one run, a (B,) array for a batch)."""
+        return (abs_e.max(axis=-1) <= self.error_bound) & np.isfinite(u).all(axis=-1)
+
+
 def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, duration: float, *,
              options: SimOptions | None = None, encoder: Encoder | None = None,
              q0: np.ndarray | None = None, on_divergence: str = "raise",
@@ -136,14 +191,10 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
     plant = Plant(robot, L / sub, friction=opts.friction)
     qd0 = trajectory.sample(0.0)[0]
     plant.reset(q=qd0 if q0 is None else np.asarray(q0, float))
-    rng = np.random.default_rng(opts.seed)
     act = robot.actuator
-
-    first = enc.read(plant.state.q, rng)
-    pending: deque[np.ndarray] = deque([first] * enc.delay)
-    est = DifferenceEstimator(L, first, opts.velocity_cutoff, opts.acceleration_cutoff)
-    controller.reset(L)
-    u_prev = np.zeros(n)
+    state = plant.state
+    loop = SampledLoop(robot, controller, trajectory, steps, opts, enc, state.q,
+                       np.random.default_rng(opts.seed))
 
     keep = (steps + opts.log_every - 1) // opts.log_every
     log = {k: np.empty((keep, n)) for k in (
@@ -151,37 +202,20 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
         "friction_torque")}
     sig = {k: np.empty((keep, n)) for k in controller.signal_names}
     t_log = np.empty(keep)
-    state = plant.state
     diverged: DivergenceError | None = None
     last_good = state.q.copy()
     tick = max(1, steps // 100)
     j = 0
     k = 0
-    block = 4096  # reference samples computed per vectorised call
-    limited = bool(np.isfinite(act.limit).any())
     err_max, err_sq = np.zeros(n), np.zeros(n)  # over every sample, whatever log_every
     for k in range(steps):
-        t = k * L
-        if k % block == 0:
-            ref = trajectory.sample((np.arange(k, min(k + block, steps)) * L)[:, None])
         q_true = state.q
-        y = enc.read(q_true, rng)
-        if enc.delay:
-            pending.append(y)
-            y = pending.popleft()
-        qdot_est, qddot_prev = est.update(y)
-        r = k % block
-        q_d, qdot_d, qddot_d = ref[0][r], ref[1][r], ref[2][r]
-        obs = Observation(t, y, qdot_est, qddot_prev, q_d, qdot_d, qddot_d, u_prev)
-        u = controller.update(obs)
-        u_app = act.saturate(u) if limited else u
+        t, q_d, qdot_d, u, u_app, e = loop.sample(k, q_true)
         tau = act.gain * u_app
         if disturbance is not None:
             tau = tau + np.asarray(disturbance(t), float)
-        e = q_d - q_true
         ae = np.abs(e)
-        u_sum = float(u.sum())  # NaN or inf anywhere makes the sum non-finite
-        if not (ae.max() <= opts.error_bound and u_sum - u_sum == 0.0):
+        if not loop.within_bounds(ae, u):
             joint, reason = divergence_reason(e, u, opts.error_bound)
             diverged = DivergenceError(t, robot.joint_names[joint], reason, last_good)
             break
@@ -204,7 +238,7 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
             log["friction_torque"][j] = fsum / sub
             log["applied_torque"][j] = act.torque_of(u_app, vsum / sub)
             j += 1
-        u_prev = u_app
+        loop.u_prev = u_app
         if progress is not None and k % tick == 0:
             progress(k / steps)
     if diverged is not None and on_divergence == "raise":

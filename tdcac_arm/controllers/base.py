@@ -1,9 +1,16 @@
-"""Controller protocol: what a joint-level controller sees and returns each sample."""
+"""The controller contract: what a joint-level controller sees each sample and returns.
+
+A new controller subclasses :class:`Controller`, names its gains in ``gain_names``
+(validated per-joint arrays set in ``__init__``), creates every piece of run state in
+:meth:`Controller.reset` and implements :meth:`Controller.update`; registering it in
+``tdcac_arm.controllers.CONTROLLERS`` makes it available to scenario files and the CLI.
+"""
 
 from __future__ import annotations
 
+import abc
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -14,14 +21,17 @@ __all__ = ["Observation", "Controller"]
 class Observation:
     """Everything a controller may use at sample k (time t = k L), as on hardware.
 
+    Arrays have shape (n,) for one run, or (B, n) when the batch executor steps B runs
+    together (elementwise controllers then serve the whole batch unchanged).
+
     Attributes:
         t: sample time, s.
         q: measured (quantised, possibly noisy/delayed) positions, rad or m.
-        qdot: backward-difference velocity estimate at k.
-        qddot_prev: acceleration estimate at k-1 (see tdcac_arm.sensors).
-        q_d, qdot_d, qddot_d: reference and its derivatives at t.
+        qdot: backward-difference velocity estimate at k, rad/s or m/s.
+        qddot_prev: acceleration estimate at k-1, rad/s^2 or m/s^2 (see tdcac_arm.sensors).
+        q_d, qdot_d, qddot_d: reference and its derivatives at t (rad, rad/s, rad/s^2, or m...).
         u_prev: command actually applied over the previous period (after saturation),
-            in actuator units (N*m, N or V).
+            in actuator units (N*m, N or V); zeros at the first sample.
     """
 
     t: float
@@ -34,14 +44,27 @@ class Observation:
     u_prev: np.ndarray
 
 
-class Controller:
-    """Base class. Subclasses set ``name`` and implement :meth:`update`.
+class Controller(abc.ABC):
+    """Base class of every controller.
 
-    ``signal_names`` lists the internal signals (e.g. ``H_hat``) that the loop
-    logs after each update from :attr:`signals`.
+    Class attributes a subclass sets:
+        name: registry name (scenario ``type``, CLI ``--controllers``).
+        gain_names: attributes holding the per-joint gains, each a read-only (n,) float array
+            validated in ``__init__``. They are the controller's metadata (:meth:`params`)
+            and what the batch executor stacks to (B, n) to run B gain sets at once.
+        signal_names: internal signals (e.g. ``H_hat``) that :meth:`update` must store in
+            :attr:`signals` on every call, each an array shaped like ``obs.q``; the loop
+            logs them after each update.
+        decentralised: True when every joint's command depends on that joint only and
+            every operation is elementwise in the gain arrays (required for batching).
+
+    Life cycle: ``__init__`` validates gains only; the loop calls :meth:`reset` once
+    before the first sample of every run (a controller may be reused for many runs), then
+    :meth:`update` once per sample.
     """
 
     name: ClassVar[str] = "controller"
+    gain_names: ClassVar[tuple[str, ...]] = ()
     signal_names: ClassVar[tuple[str, ...]] = ()
     decentralised: ClassVar[bool] = True
 
@@ -51,13 +74,21 @@ class Controller:
         self.signals: dict[str, np.ndarray] = {}
 
     def reset(self, period: float) -> None:
-        """Prepare a fresh run with controller period ``period`` (s)."""
+        """Start a fresh run with controller period ``period`` (L, s).
+
+        Creates the run state: ``period`` and ``signals`` (zeros, shape (n,), one per
+        ``signal_names``). Subclasses with memory (integrators, previous errors) create it
+        here too, after calling ``super().reset(period)``, and document it in their reset.
+        """
         self.period = float(period)
         self.signals = {k: np.zeros(self.n) for k in self.signal_names}
 
-    def update(self, obs: Observation) -> np.ndarray:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def update(self, obs: Observation) -> np.ndarray:
+        """The command u_k for sample k, shape like ``obs.q``, in actuator units (N*m for a
+        torque drive, N for a linear one, V for a voltage-driven motor); before saturation,
+        which the loop applies. Must set every entry of ``signal_names`` in :attr:`signals`."""
 
-    def params(self) -> dict:
-        """Plain-data gains for metadata."""
-        return {}
+    def params(self) -> dict[str, Any]:
+        """Plain-data gains for metadata: ``{gain: list of n floats}`` from ``gain_names``."""
+        return {g: getattr(self, g).tolist() for g in self.gain_names}

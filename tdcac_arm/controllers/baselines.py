@@ -24,6 +24,7 @@ class PID(Controller):
     """
 
     name = "pid"
+    gain_names = ("kp", "ki", "kd")
 
     def __init__(self, n: int, *, kp: Any, ki: Any = 0.0, kd: Any = 0.0) -> None:
         super().__init__(n)
@@ -32,11 +33,14 @@ class PID(Controller):
         self.kd = per_joint("pid.kd", kd, n, min_value=0.0)
 
     def reset(self, period: float) -> None:
+        """Run state: ``_int_e``, the integral of e (rad*s or m*s), and ``_u_req``, the
+        previous requested command (command units), both zero."""
         super().reset(period)
         self._int_e = np.zeros(self.n)
         self._u_req = np.zeros(self.n)
 
     def update(self, obs: Observation) -> np.ndarray:
+        """u = K_p e + K_i int(e) + K_d edot, with conditional integration."""
         e = obs.q_d - obs.q
         clipped = obs.u_prev != self._u_req
         winding = clipped & (np.sign(e) == np.sign(self._u_req))
@@ -44,9 +48,6 @@ class PID(Controller):
         u = self.kp * e + self.ki * self._int_e + self.kd * (obs.qdot_d - obs.qdot)
         self._u_req = u
         return u
-
-    def params(self) -> dict:
-        return {"kp": self.kp.tolist(), "ki": self.ki.tolist(), "kd": self.kd.tolist()}
 
 
 class ComputedTorque(Controller):
@@ -62,6 +63,7 @@ class ComputedTorque(Controller):
     """
 
     name = "computed_torque"
+    gain_names = ("kp", "kd")
     decentralised = False
 
     def __init__(self, n: int, *, model_robot: Any, kp: Any = 100.0, kd: Any = 20.0,
@@ -79,6 +81,7 @@ class ComputedTorque(Controller):
         self.friction_compensation = bool(friction_compensation)
 
     def update(self, obs: Observation) -> np.ndarray:
+        """The drive command realising the model's torque for qddot_d + K_D edot + K_P e."""
         a_ref = obs.qddot_d + self.kd * (obs.qdot_d - obs.qdot) + self.kp * (obs.q_d - obs.q)
         tau = pin.rnea(self._model, self._data, obs.q, obs.qdot, a_ref)
         if self.friction_compensation:
@@ -86,6 +89,7 @@ class ComputedTorque(Controller):
         act = self.robot.actuator
         return (tau + act.damping * obs.qdot) / act.gain
 
-    def params(self) -> dict:
-        return {"kp": self.kp.tolist(), "kd": self.kd.tolist(), "model": self.robot.name,
+    def params(self) -> dict[str, Any]:
+        """Gains plus the model's name and whether friction is compensated."""
+        return {**super().params(), "model": self.robot.name,
                 "friction_compensation": self.friction_compensation}

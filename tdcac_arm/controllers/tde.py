@@ -42,6 +42,7 @@ class TDEController(Controller):
     """The shared TDE core; ``extra`` is zero here (plain TDC)."""
 
     name: ClassVar[str] = "tdc"
+    gain_names: ClassVar[tuple[str, ...]] = ("mbar", "kp", "kd")
     signal_names: ClassVar[tuple[str, ...]] = ("H_hat",)
 
     def __init__(self, n: int, *, mbar: Any, kp: Any = 100.0, kd: Any = 20.0) -> None:
@@ -51,6 +52,7 @@ class TDEController(Controller):
         self.kd = per_joint(f"{self.name}.kd", kd, n, min_value=0.0)
 
     def update(self, obs: Observation) -> np.ndarray:
+        """u_k = H_hat_k + M_bar (qddot_d + K_D edot + K_P e + extra_k); sets ``H_hat``."""
         e = obs.q_d - obs.q
         edot = obs.qdot_d - obs.qdot
         h_hat = obs.u_prev - self.mbar * obs.qddot_prev
@@ -61,9 +63,6 @@ class TDEController(Controller):
     def extra(self, e: np.ndarray, edot: np.ndarray) -> np.ndarray | float:
         """Additional desired acceleration of the variant (rad/s^2 or m/s^2)."""
         return 0.0
-
-    def params(self) -> dict:
-        return {"mbar": self.mbar.tolist(), "kp": self.kp.tolist(), "kd": self.kd.tolist()}
 
 
 class TDC(TDEController):
@@ -76,10 +75,12 @@ class _SlidingVariable(TDEController):
     """TDE core plus s = edot + K_D e + K_P int(e) (integral: rectangle rule, L e_k)."""
 
     def reset(self, period: float) -> None:
+        """Run state: ``_int_e``, the running integral of e (rad*s or m*s), zero."""
         super().reset(period)
         self._int_e = np.zeros(self.n)
 
     def sliding_variable(self, e: np.ndarray, edot: np.ndarray) -> np.ndarray:
+        """Advance int(e) by one sample and return s (rad/s or m/s)."""
         self._int_e = self._int_e + self.period * e
         return edot + self.kd * e + self.kp * self._int_e
 
@@ -88,6 +89,7 @@ class TDCAC(TDEController):
     """TDC with Adaptive Compensator, eqs. 18-19; ``gamma`` in rad/s (>= 0)."""
 
     name = "tdcac"
+    gain_names = (*TDEController.gain_names, "gamma")
     signal_names = ("H_hat", "eps_hat")
 
     def __init__(self, n: int, *, mbar: Any, kp: Any = 100.0, kd: Any = 20.0,
@@ -96,11 +98,14 @@ class TDCAC(TDEController):
         self.gamma = per_joint("tdcac.gamma", gamma, n, min_value=0.0)
 
     def reset(self, period: float) -> None:
+        """Run state: ``_eps_hat`` (the compensator, rad/s^2 or m/s^2) zero, and ``_prev``,
+        the previous sample's (e, edot), None until the first update."""
         super().reset(period)
         self._eps_hat = np.zeros(self.n)
         self._prev: tuple[np.ndarray, np.ndarray] | None = None
 
     def extra(self, e: np.ndarray, edot: np.ndarray) -> np.ndarray:
+        """eps_hat_k (eq. 18 integrated over one sample); sets ``eps_hat``."""
         e_prev, edot_prev = self._prev if self._prev is not None else (e, edot)
         self._eps_hat = self._eps_hat + self.gamma * (
             (edot - edot_prev) + self.kd * (e - e_prev) + self.kp * self.period * e)
@@ -108,14 +113,12 @@ class TDCAC(TDEController):
         self.signals["eps_hat"] = self._eps_hat
         return self._eps_hat
 
-    def params(self) -> dict:
-        return {**super().params(), "gamma": self.gamma.tolist()}
-
 
 class TDCSA(_SlidingVariable):
     """TDC with switching action K sat(s / Phi) (Chang & Park 2001)."""
 
     name = "tdcsa"
+    gain_names = (*TDEController.gain_names, "K", "phi")
 
     def __init__(self, n: int, *, mbar: Any, kp: Any = 100.0, kd: Any = 20.0, K: Any = 1.0,
                  phi: Any = 0.01) -> None:
@@ -124,17 +127,16 @@ class TDCSA(_SlidingVariable):
         self.phi = per_joint("tdcsa.phi", phi, n, min_value=0.0, strict=True)
 
     def extra(self, e: np.ndarray, edot: np.ndarray) -> np.ndarray:
+        """K sat(s / Phi), rad/s^2 or m/s^2."""
         s = self.sliding_variable(e, edot)
         return self.K * np.clip(s / self.phi, -1.0, 1.0)
-
-    def params(self) -> dict:
-        return {**super().params(), "K": self.K.tolist(), "phi": self.phi.tolist()}
 
 
 class TDCIVF(_SlidingVariable):
     """TDC with ideal velocity feedback Gamma s (Jin, Kang & Chang 2008)."""
 
     name = "tdc_ivf"
+    gain_names = (*TDEController.gain_names, "Gamma")
 
     def __init__(self, n: int, *, mbar: Any, kp: Any = 100.0, kd: Any = 20.0,
                  Gamma: Any = 100.0) -> None:
@@ -142,7 +144,5 @@ class TDCIVF(_SlidingVariable):
         self.Gamma = per_joint("tdc_ivf.Gamma", Gamma, n, min_value=0.0)
 
     def extra(self, e: np.ndarray, edot: np.ndarray) -> np.ndarray:
+        """Gamma s, rad/s^2 or m/s^2."""
         return self.Gamma * self.sliding_variable(e, edot)
-
-    def params(self) -> dict:
-        return {**super().params(), "Gamma": self.Gamma.tolist()}

@@ -1,15 +1,36 @@
-"""Atomic file writes: a crash never leaves a half-written file where a good one was."""
+"""File I/O: atomic writes (a crash never leaves a half-written file where a good one was)
+and reading TOML input files with errors that name the file."""
 
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 from pathlib import Path
 from typing import Callable
 
-from .errors import ConfigError
+from .errors import ConfigError, FormatError
 
-__all__ = ["atomic_write", "atomic_write_text", "ensure_dir"]
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["atomic_write", "atomic_write_text", "ensure_dir", "load_toml"]
+
+
+def load_toml(path: Path | str, what: str = "file") -> dict:
+    """Parse a TOML file, turning every failure into a FormatError naming ``what`` and the file."""
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise FormatError(f"{what} {str(p)!r} does not exist") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise FormatError(f"{what} {str(p)!r} is not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise FormatError(f"{what} {str(p)!r} cannot be read: {exc}") from None
 
 
 def ensure_dir(path: str | Path) -> Path:
@@ -43,4 +64,9 @@ def atomic_write(path: str | Path, writer: Callable[[Path], None]) -> Path:
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
-    return atomic_write(path, lambda t: t.write_text(text, encoding="utf-8"))
+    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_write`)."""
+
+    def write(tmp: Path) -> None:
+        tmp.write_text(text, encoding="utf-8")
+
+    return atomic_write(path, write)

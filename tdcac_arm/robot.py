@@ -1,15 +1,16 @@
 """Robot: a Pinocchio model plus per-joint friction, actuator and sensor parameters.
 
-Loaded from a URDF path, an example-robot-data name or a bundled parameter file
-in ``robots/<name>.toml``. Only fixed-base arms whose joints each have one
-degree of freedom and one configuration coordinate (revolute, prismatic) are
-supported; a joint angle is then simply ``q[i]``.
+Owns the :class:`Robot` value, the one conversion from parameter tables (robot TOML,
+scenario overrides, keyword arguments) to Friction / Actuator / Encoder objects
+(:meth:`Robot.with_params`), payloads, and the joint kinds (:func:`joint_kind`).
+Finding and reading robot files and models is :mod:`tdcac_arm.robot_loading`'s job.
+
+Only fixed-base arms whose joints each have one degree of freedom and one configuration
+coordinate (revolute, prismatic) are supported; a joint angle is then simply ``q[i]``.
 """
 
 from __future__ import annotations
 
-import functools
-import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Sequence
@@ -17,52 +18,39 @@ from typing import Any, Sequence
 import numpy as np
 import pinocchio as pin
 
-from ._data import bundled_names, data_dir
 from ._params import per_joint, positive_float
 from .actuators import Actuator
-from .errors import ConfigError, FormatError, UnknownNameError
+from .errors import ConfigError, UnknownNameError
 from .friction import Friction
+from .robot_loading import (LoadedModel, VisualSource, load_example_robot_data, load_urdf,
+                            read_robot_file, resolve_robot)
 from .sensors import Encoder
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+__all__ = ["Robot", "joint_kind", "JOINT_KINDS"]
 
-__all__ = ["Robot", "example_robot_data_names", "bundled_robot_names", "load_toml"]
-
-_TOML_KEYS = {"name", "description", "urdf", "example_robot_data", "package_dirs",
-              "locked_joints", "home", "armature", "actuator", "friction", "sensor", "source"}
-_FRICTION_KEYS = {"coulomb", "coulomb_negative", "static", "viscous", "stribeck_velocity",
-                  "stribeck_exponent", "source"}
-
-
-def load_toml(path: Path | str, what: str = "file") -> dict:
-    """Parse a TOML file, turning every failure into a FormatError naming the file."""
-    p = Path(path)
-    try:
-        with p.open("rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise FormatError(f"{what} {str(p)!r} does not exist") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise FormatError(f"{what} {str(p)!r} is not valid TOML: {exc}") from None
-    except OSError as exc:
-        raise FormatError(f"{what} {str(p)!r} cannot be read: {exc}") from None
+# Pinocchio joint type (shortname without "JointModel") -> kind. RUB* are the unbounded
+# revolute joints URDF calls "continuous" (cos/sin coordinates, nq = 2).
+_KIND_OF_TYPE = {
+    **dict.fromkeys(("RX", "RY", "RZ", "RevoluteUnaligned"), "revolute"),
+    **dict.fromkeys(("PX", "PY", "PZ", "PrismaticUnaligned"), "prismatic"),
+    **dict.fromkeys(("RUBX", "RUBY", "RUBZ", "RevoluteUnboundedUnaligned"), "continuous"),
+    **dict.fromkeys(("HX", "HY", "HZ", "HelicalUnaligned"), "helical"),
+    **dict.fromkeys(("Spherical", "SphericalZYX"), "spherical"),
+    "Planar": "planar", "FreeFlyer": "free", "Translation": "translation",
+    "Universal": "universal", "Ellipsoid": "ellipsoid", "Mimic": "mimic",
+    "Composite": "composite",
+}
+JOINT_KINDS = frozenset(_KIND_OF_TYPE.values()) | {"unknown"}
 
 
-def example_robot_data_names() -> list[str]:
-    """Robot names that example-robot-data can load (not all are fixed-base arms)."""
-    try:
-        from example_robot_data.robots_loader import ROBOTS
-    except ImportError:  # pragma: no cover
-        return []
-    return sorted(ROBOTS)
+def joint_kind(model: pin.Model, joint_id: int) -> str:
+    """Kind of joint ``joint_id`` of ``model`` (1 is the first joint; 0 is the universe).
 
-
-def bundled_robot_names() -> list[str]:
-    """Names of the parameter files in robots/."""
-    return bundled_names("robots")
+    One of :data:`JOINT_KINDS`: "revolute" (q in rad), "prismatic" (q in m), "continuous",
+    "helical", "planar", "spherical", "free", ..., or "unknown" for a type not listed here.
+    """
+    return _KIND_OF_TYPE.get(model.joints[joint_id].shortname().removeprefix("JointModel"),
+                             "unknown")
 
 
 @dataclass(frozen=True)
@@ -86,7 +74,7 @@ class Robot:
     encoder: Encoder
     home: np.ndarray
     source: dict = field(default_factory=dict)
-    _visual_builder: Any = field(default=None, repr=False, compare=False)
+    _visual: VisualSource | None = field(default=None, repr=False, compare=False)
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -97,19 +85,13 @@ class Robot:
         example-robot-data name, then a path to a ``.urdf`` or ``.toml`` file.
         Keyword overrides are those of :meth:`with_params`.
         """
-        s = str(name)
-        bundled = bundled_robot_names()
-        if s in bundled:
-            robot = cls.from_toml(data_dir("robots") / f"{s}.toml")
-        elif s in example_robot_data_names():
-            robot = cls.from_example_robot_data(s)
-        elif s.endswith((".urdf", ".toml")) or Path(s).exists():
-            p = Path(s)
-            if not p.exists():
-                raise FormatError(f"robot file {s!r} does not exist")
-            robot = cls.from_toml(p) if p.suffix == ".toml" else cls.from_urdf(p)
+        src = resolve_robot(name)
+        if src.kind == "robot_file":
+            robot = cls.from_toml(src.where)
+        elif src.kind == "example_robot_data":
+            robot = cls.from_example_robot_data(str(src.where))
         else:
-            raise UnknownNameError("robot", s, bundled + example_robot_data_names())
+            robot = cls.from_urdf(src.where)
         return robot.with_params(**overrides) if overrides else robot
 
     @classmethod
@@ -124,91 +106,41 @@ class Robot:
             path: URDF file.
             package_dirs: folders searched for ``package://`` meshes (visuals only).
             locked_joints: joint names frozen at ``home`` (reduced model).
-            friction: :class:`Friction` or a dict of its ``create`` arguments.
+            friction: :class:`Friction` or a dict of its ``create`` arguments (N*m or N).
             armature: reflected rotor inertia per joint, kg*m^2 (kg for prismatic).
             actuator, encoder: objects or dicts as in the robot TOML.
             home: initial configuration of the full model, rad or m (default: neutral).
         """
-        p = Path(path)
-        if not p.is_file():
-            raise FormatError(f"URDF file {str(p)!r} does not exist")
-        try:
-            model = pin.buildModelFromUrdf(str(p))
-        except Exception as exc:  # pinocchio raises ValueError/RuntimeError with C++ text
-            raise FormatError(f"URDF file {str(p)!r} could not be parsed: {exc}") from None
-        dirs = [str(d) for d in package_dirs] or [str(p.parent)]
-
-        def visual(m: pin.Model) -> pin.GeometryModel:
-            return pin.buildGeomFromUrdf(m, str(p), pin.GeometryType.VISUAL, package_dirs=dirs)
-
-        return cls._assemble(name or p.stem, model, visual, locked_joints, friction, armature,
-                             actuator, encoder, home, {"urdf": str(p.resolve())})
+        loaded = load_urdf(path, package_dirs, locked_joints, home)
+        return cls._from_loaded(name or Path(path).stem, loaded, friction=friction,
+                                armature=armature, actuator=actuator, encoder=encoder)
 
     @classmethod
     def from_example_robot_data(cls, erd_name: str, **kwargs: Any) -> "Robot":
-        """Load an example-robot-data robot by name (``ur5``, ``panda``, ``z1``, ...)."""
-        names = example_robot_data_names()
-        if erd_name not in names:
-            raise UnknownNameError("example-robot-data robot", erd_name, names)
-        wrapper = _erd_load(erd_name)
-        vis = wrapper.visual_model
-        kwargs.setdefault("name", erd_name)
-        return cls._assemble(kwargs.pop("name"), wrapper.model, lambda m: vis,
-                             kwargs.pop("locked_joints", ()), kwargs.pop("friction", None),
-                             kwargs.pop("armature", None), kwargs.pop("actuator", None),
-                             kwargs.pop("encoder", None), kwargs.pop("home", None),
-                             {"example_robot_data": erd_name}, **kwargs)
+        """Load an example-robot-data robot by name (``ur5``, ``panda``, ``z1``, ...).
+
+        Keyword arguments are those of :meth:`from_urdf` except ``package_dirs``.
+        """
+        opts = dict(kwargs)
+        loaded = load_example_robot_data(erd_name, opts.pop("locked_joints", ()),
+                                         opts.pop("home", None))
+        return cls._from_loaded(opts.pop("name", None) or erd_name, loaded, **opts)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "Robot":
-        """Load a robot parameter file (see robots/*.toml for the format)."""
-        p = Path(path)
-        spec = load_toml(p, "robot file")
-        unknown = sorted(set(spec) - _TOML_KEYS)
-        if unknown:
-            raise ConfigError(f"{p.name}: key", unknown[0],
-                              f"unknown robot key; allowed: {', '.join(sorted(_TOML_KEYS))}")
-        fr = dict(spec.get("friction", {}))
-        bad = sorted(set(fr) - _FRICTION_KEYS)
-        if bad:
-            raise ConfigError(f"{p.name}: friction key", bad[0],
-                              f"allowed: {', '.join(sorted(_FRICTION_KEYS))}")
-        fr.pop("source", None)
-        kwargs = dict(name=spec.get("name", p.stem), locked_joints=spec.get("locked_joints", ()),
-                      friction=fr, armature=spec.get("armature"),
-                      actuator=spec.get("actuator"), encoder=spec.get("sensor"),
-                      home=spec.get("home"))
-        if ("urdf" in spec) == ("example_robot_data" in spec):
-            raise ConfigError(f"{p.name}: source", sorted(set(spec) & {"urdf", "example_robot_data"}),
-                              "give exactly one of 'urdf' (a path) or 'example_robot_data' (a name)")
-        if "urdf" in spec:
-            dirs = [p.parent / d for d in spec.get("package_dirs", [])]
-            robot = cls.from_urdf(p.parent / spec["urdf"], dirs, **kwargs)
+        """Load a robot parameter file (see robots/*.toml and docs/robots.md for the format)."""
+        f = read_robot_file(path)
+        if f.model.kind == "urdf":
+            robot = cls.from_urdf(f.model.where, f.package_dirs, **f.options)
         else:
-            robot = cls.from_example_robot_data(spec["example_robot_data"], **kwargs)
-        return replace(robot, source={**robot.source, "robot_file": str(p.resolve())})
+            robot = cls.from_example_robot_data(str(f.model.where), **f.options)
+        return replace(robot, source={**robot.source, "robot_file": str(f.path.resolve())})
 
     @classmethod
-    def _assemble(cls, name: str, model: pin.Model, visual_builder: Any,
-                  locked_joints: Sequence[str], friction: Any, armature: Any, actuator: Any,
-                  encoder: Any, home: Any, source: dict) -> "Robot":
-        full_model = model
-        q_ref = pin.neutral(model) if home is None else np.asarray(home, float)
-        if q_ref.shape != (model.nq,):
-            raise ConfigError("home", home, f"expected {model.nq} values (full model, before locking)")
-        if locked_joints:
-            names = list(model.names)
-            ids = []
-            for jn in locked_joints:
-                if jn not in names or jn == "universe":
-                    raise UnknownNameError("joint", jn, names[1:])
-                ids.append(names.index(jn))
-            model = pin.buildReducedModel(model, ids, q_ref)
-            q_home = np.concatenate([q_ref[full_model.idx_qs[j]:full_model.idx_qs[j] + full_model.nqs[j]]
-                                     for j in range(1, full_model.njoints) if j not in ids])
-        else:
-            model = model.copy()
-            q_home = q_ref.copy()
+    def _from_loaded(cls, name: str, loaded: LoadedModel, *, friction: Any = None,
+                     armature: Any = None, actuator: Any = None, encoder: Any = None) -> "Robot":
+        """Check the joints, then apply the parameters to the defaults through with_params."""
+        model = loaded.model
         bad = [model.names[j] for j in range(1, model.njoints)
                if model.nqs[j] != 1 or model.nvs[j] != 1]
         if bad:
@@ -217,19 +149,11 @@ class Robot:
         n = model.nv
         if n == 0:
             raise ConfigError("joints", [], "the model has no movable joint")
-        if armature is not None:
-            model.armature = per_joint("armature", armature, n, min_value=0.0).copy()
-        fric = _coerce(friction, Friction, lambda d: Friction.create(n, **d), Friction.none(n))
-        act = _coerce(actuator, Actuator, lambda d: Actuator.from_dict(n, d, model.effortLimit),
-                      Actuator.torque(n, np.where(model.effortLimit > 0, model.effortLimit, np.inf)))
-        enc = _coerce(encoder, Encoder, lambda d: Encoder.from_dict(n, d), Encoder.create(n))
-        for what, obj in (("friction", fric), ("actuator", act)):
-            if obj.n != n:
-                raise ConfigError(what, obj.n, f"parameters for {n} joints are needed")
-        q_home.setflags(write=False)
-        robot = cls(name, model, fric, act, enc, q_home, source,
-                    (visual_builder, full_model, tuple(locked_joints), q_ref))
-        return robot
+        # defaults: no friction, torque drive at the URDF effort limits, ideal sensor
+        base = cls(name, model, Friction.none(n), Actuator.torque(n, _effort_limit(model)),
+                   Encoder.create(n), loaded.home, loaded.source, loaded.visual)
+        return base.with_params(friction=friction, armature=armature, actuator=actuator,
+                                encoder=encoder)
 
     # --------------------------------------------------------------- properties
     @property
@@ -239,7 +163,16 @@ class Robot:
 
     @property
     def joint_names(self) -> list[str]:
+        """Joint names in the order of ``q`` (universe excluded)."""
         return [self.model.names[j] for j in range(1, self.model.njoints)]
+
+    @property
+    def joint_kinds(self) -> tuple[str, ...]:
+        """Kind of each joint in :attr:`joint_names` order: "revolute" (rad) or "prismatic" (m).
+
+        See :func:`joint_kind` for the other kinds a Pinocchio model can hold.
+        """
+        return tuple(joint_kind(self.model, j) for j in range(1, self.model.njoints))
 
     @property
     def lower(self) -> np.ndarray:
@@ -253,6 +186,7 @@ class Robot:
 
     @property
     def velocity_limit(self) -> np.ndarray:
+        """Joint velocity limits from the model, rad/s or m/s."""
         return np.array(self.model.velocityLimit)
 
     @property
@@ -266,13 +200,17 @@ class Robot:
         return np.array(self.model.armature)
 
     def joint_index(self, name: str) -> int:
+        """Position of joint ``name`` in ``q`` (0-based); UnknownNameError if absent."""
         names = self.joint_names
         if name not in names:
             raise UnknownNameError("joint", name, names)
         return names.index(name)
 
     def mass_matrix(self, q: np.ndarray, data: Any = None) -> np.ndarray:
-        """Joint-space inertia M(q) including armature (symmetric), kg*m^2."""
+        """Joint-space inertia M(q) including armature (symmetric), kg*m^2 (kg for prismatic).
+
+        ``q`` is in rad or m; ``data`` is an optional reusable ``model.createData()``.
+        """
         data = data or self.model.createData()
         M = pin.crba(self.model, data, np.asarray(q, float))
         return np.triu(M) + np.triu(M, 1).T
@@ -282,46 +220,29 @@ class Robot:
                     actuator: Actuator | dict | None = None, encoder: Encoder | dict | None = None,
                     payload: float | None = None, payload_com: Sequence[float] = (0.0, 0.0, 0.0),
                     name: str | None = None) -> "Robot":
-        """A copy with some parameters replaced. Dicts update the current values.
+        """A copy with some parameters replaced; this is the one place tables become objects.
 
-        ``payload`` adds a point mass (kg) at ``payload_com`` (m, in the last joint's frame).
+        Objects replace the current ones. Dicts update the current values: friction as
+        :meth:`Friction.replace` (N*m or N, rad/s or m/s); an actuator table of the current
+        ``type`` keeps the other drive parameters, one naming another ``type`` starts afresh
+        (a torque drive then defaults to the URDF effort limits); a sensor table keeps the
+        other sensor fields (``counts_per_rev`` replaces ``resolution``). ``armature`` is
+        kg*m^2 (kg for prismatic). ``payload`` adds a point mass (kg) at ``payload_com``
+        (m, in the last joint's frame).
         """
         n = self.n
         model = self.model.copy()
         if armature is not None:
             model.armature = per_joint("armature", armature, n, min_value=0.0).copy()
         if payload:
-            m = positive_float("payload", payload, strict=False)
-            try:
-                com = np.asarray(payload_com, float)
-            except (TypeError, ValueError):
-                com = np.full(1, np.nan)
-            if com.shape != (3,) or not np.isfinite(com).all():
-                raise ConfigError("payload_com", payload_com, "expected 3 finite numbers, m")
-            last = model.njoints - 1
-            model.inertias[last] = model.inertias[last] + pin.Inertia(m, com, np.zeros((3, 3)))
+            _add_payload(model, payload, payload_com)
         for field_, value, typ in (("friction", friction, Friction), ("actuator", actuator, Actuator),
                                    ("sensor", encoder, Encoder)):
             if value is not None and not isinstance(value, (dict, typ)):
                 raise ConfigError(field_, value, f"a table of {field_} parameters")
-        fr = self.friction
-        if isinstance(friction, dict):
-            fr = fr.replace(**friction)
-        elif friction is not None:
-            fr = friction
-        act = self.actuator
-        if isinstance(actuator, dict):
-            act = Actuator.from_dict(n, {"type": act.kind, **act.params, **actuator}, act.limit)
-        elif actuator is not None:
-            act = actuator
-        enc = self.encoder
-        if isinstance(encoder, dict):
-            base = {"resolution": enc.resolution, "noise_std": enc.noise_std, "delay": enc.delay}
-            if "counts_per_rev" in encoder:  # replaces the current resolution
-                base.pop("resolution")
-            enc = Encoder.from_dict(n, {**base, **encoder})
-        elif encoder is not None:
-            enc = encoder
+        fr = _update(self.friction, friction, lambda t: self.friction.replace(**t))
+        act = _update(self.actuator, actuator, lambda t: _update_actuator(self.actuator, t, model))
+        enc = _update(self.encoder, encoder, lambda t: _update_encoder(self.encoder, t, n))
         for what, obj in (("friction", fr), ("actuator", act)):
             if obj.n != n:
                 raise ConfigError(what, obj.n, f"parameters for {n} joints are needed")
@@ -330,39 +251,57 @@ class Robot:
 
     def visual_model(self) -> pin.GeometryModel:
         """Visual geometry matching :attr:`model` (meshes loaded on first use)."""
-        builder, full_model, locked, q_ref = self._visual_builder
-        geom = builder(full_model)
-        if locked:
-            ids = [list(full_model.names).index(j) for j in locked]
-            _, geom = pin.buildReducedModel(full_model, geom, ids, q_ref)
-        return geom
+        if self._visual is None:
+            raise ConfigError("visual model", self.name,
+                              "this Robot was built without a visual source; load it with Robot.load")
+        return self._visual.geometry()
 
     def describe(self) -> dict:
-        """Plain-data summary for reports and metadata."""
+        """Plain-data summary for reports and metadata (SI units: rad or m, kg*m^2, N*m or N)."""
         return {"name": self.name, "n": self.n, "joints": self.joint_names,
-                "joint_types": ["prismatic" if self.model.joints[j].shortname().startswith(
-                    ("JointModelP", "JointModelPrismatic")) else "revolute"
-                    for j in range(1, self.model.njoints)],
+                "joint_types": list(self.joint_kinds),
                 "armature": self.armature.tolist(), "friction": self.friction.to_dict(),
                 "actuator": {"kind": self.actuator.kind, **self.actuator.params},
                 "encoder": self.encoder.to_dict(), "home": self.home.tolist(),
                 "source": self.source}
 
 
-@functools.lru_cache(maxsize=16)
-def _erd_load(name: str) -> Any:
-    """example_robot_data.load, once per process (it parses the URDF and loads every mesh;
-    _assemble copies the model, and geometry models are only read)."""
-    import example_robot_data as erd
-
-    return erd.load(name)
+def _effort_limit(model: pin.Model) -> np.ndarray:
+    """URDF effort limits, N*m or N; a missing (zero) limit means unlimited."""
+    return np.where(model.effortLimit > 0, model.effortLimit, np.inf)
 
 
-def _coerce(value: Any, typ: type, from_dict: Any, default: Any) -> Any:
+def _add_payload(model: pin.Model, payload: Any, payload_com: Any) -> None:
+    """Add a point mass (kg) at ``payload_com`` (m, last joint's frame) to ``model`` in place."""
+    m = positive_float("payload", payload, strict=False)
+    try:
+        com = np.asarray(payload_com, float)
+    except (TypeError, ValueError):
+        com = np.full(1, np.nan)
+    if com.shape != (3,) or not np.isfinite(com).all():
+        raise ConfigError("payload_com", payload_com, "expected 3 finite numbers, m")
+    last = model.njoints - 1
+    model.inertias[last] = model.inertias[last] + pin.Inertia(m, com, np.zeros((3, 3)))
+
+
+def _update(current: Any, value: Any, from_table: Any) -> Any:
+    """``current`` if ``value`` is None, ``from_table(value)`` for a dict, else ``value``."""
     if value is None:
-        return default
-    if isinstance(value, typ):
-        return value
-    if isinstance(value, dict):
-        return from_dict(value)
-    raise ConfigError(typ.__name__.lower(), value, f"expected a {typ.__name__} or a dict")
+        return current
+    return from_table(value) if isinstance(value, dict) else value
+
+
+def _update_actuator(current: Actuator, table: dict, model: pin.Model) -> Actuator:
+    """``current`` updated by an actuator table (a table naming another type starts afresh)."""
+    same = table.get("type", current.kind) == current.kind
+    base = {"type": current.kind, **current.params} if same else {}
+    return Actuator.from_dict(current.n, {**base, **table}, _effort_limit(model))
+
+
+def _update_encoder(current: Encoder, table: dict, n: int) -> Encoder:
+    """``current`` updated by a sensor table; ``counts_per_rev`` replaces the resolution."""
+    base = {"resolution": current.resolution, "noise_std": current.noise_std,
+            "delay": current.delay}
+    if "counts_per_rev" in table:
+        base.pop("resolution")
+    return Encoder.from_dict(n, {**base, **table})

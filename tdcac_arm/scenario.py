@@ -31,8 +31,9 @@ import numpy as np
 from ._data import bundled_names, data_dir
 from .controllers import CONTROLLERS, Controller, make_controller
 from .errors import ConfigError, UnknownNameError
+from .io import load_toml
 from .result import Result
-from .robot import Robot, load_toml
+from .robot import Robot
 from .simulation import SimOptions, simulate
 from .trajectory import Trajectory, check_within_limits, load_trajectory, trajectory_from_dict
 
@@ -183,7 +184,7 @@ def scenario_from_dict(spec: dict, name: str = "scenario") -> Scenario:
             raise ConfigError(f"controllers.{key}", gains, "a table of gains")
         kind = gains.get("type", key)
         if kind not in CONTROLLERS:
-            raise UnknownNameError("controller", kind, CONTROLLERS)
+            raise UnknownNameError("controller", str(kind), CONTROLLERS)
     if not isinstance(spec.get("friction", True), bool):
         raise ConfigError("friction", spec["friction"], "true or false (run without friction)")
     try:

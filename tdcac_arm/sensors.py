@@ -17,7 +17,7 @@ sample the history holds ``q_0`` (the loop starts at rest).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -41,6 +41,10 @@ class Encoder:
     resolution: np.ndarray
     noise_std: np.ndarray
     delay: int = 0
+    # derived once in __post_init__: read() runs every sample
+    _noisy: bool = field(init=False, repr=False, compare=False)
+    _quant: str = field(init=False, repr=False, compare=False)
+    _inv_res: np.ndarray = field(init=False, repr=False, compare=False)
 
     @classmethod
     def create(cls, n: int, resolution: Any = 0.0, noise_std: Any = 0.0,
@@ -68,7 +72,6 @@ class Encoder:
 
     def __post_init__(self) -> None:
         res = self.resolution
-        # read() runs every sample: decide once what it has to do
         object.__setattr__(self, "_noisy", bool(self.noise_std.any()))
         object.__setattr__(self, "_quant", "all" if (res > 0).all() else
                            "some" if res.any() else "none")

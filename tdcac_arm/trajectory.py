@@ -112,7 +112,7 @@ class Quintic:
                 "duration": self.duration}
 
 
-_TYPES = {"decaying_sine": DecayingSine, "quintic": Quintic}
+_TYPES: dict[str, Any] = {"decaying_sine": DecayingSine, "quintic": Quintic}
 
 
 def trajectory_from_dict(spec: dict, n: int) -> Trajectory:
@@ -120,14 +120,14 @@ def trajectory_from_dict(spec: dict, n: int) -> Trajectory:
     spec = dict(spec)
     kind = spec.pop("type", None)
     spec.pop("description", None)
-    if kind not in _TYPES:
+    if not isinstance(kind, str) or kind not in _TYPES:
         raise UnknownNameError("trajectory type", str(kind), _TYPES)
     return call_with_keywords(f"trajectory ({kind})", _TYPES[kind].create, n, spec)
 
 
 def load_trajectory(name: str | Path, n: int) -> Trajectory:
     """A bundled trajectory by name (trajectories/<name>.toml) or a TOML path."""
-    from .robot import load_toml
+    from .io import load_toml
 
     s = str(name)
     if s in bundled_names("trajectories"):

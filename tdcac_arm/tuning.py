@@ -67,8 +67,8 @@ def hsia_margin(robot: Robot, mbar: Any, samples: int = 200, seed: int = 0) -> H
     """Check Hsia's TDC condition ||I - M_u^-1(q) M_bar|| < 1 over the workspace."""
     mb = per_joint("mbar", mbar, robot.n, min_value=0.0, strict=True)
     data = robot.model.createData()
-    worst, rho_max, worst_q = -1.0, 0.0, None
     qs = sample_configurations(robot, samples, seed)
+    worst, rho_max, worst_q = -1.0, 0.0, qs[0]
     eye = np.eye(robot.n)
     for q in qs:
         A = eye - np.linalg.solve(command_inertia(robot, q, data), np.diag(mb))

@@ -19,8 +19,7 @@ from tdcac_arm.simulation import simulate
 from tdcac_arm.trajectory import DecayingSine, load_trajectory
 from tdcac_arm.tuning import suggest_mbar
 from tdcac_arm.viz import export_animation_html, serve_live
-from tdcac_arm.viz.meshcat_export import (_frames, auto_prismatic_scale,
-                                          display_configurations)
+from tdcac_arm.viz.scene import auto_prismatic_scale, display_configurations, sample_frames
 
 ORANGE = (0.95, 0.5, 0.1)  # the linear motor's mover, robots/linear_motor.urdf
 
@@ -168,10 +167,10 @@ def test_export_options(motor, motor_run, out_dir):
 
 
 def test_frame_sampling_and_scaling(motor, motor_run):
-    times, q, q_ref, duration = _frames(motor_run, 1, 30.0, 600)
+    times, q, q_ref, duration = sample_frames(motor_run, 1, 30.0, 600)
     assert duration == pytest.approx(motor_run.t[-1] - motor_run.t[0])
     np.testing.assert_allclose(np.diff(times), 1 / 30)
-    times, *_ = _frames(motor_run, 1, 1000.0, 50)
+    times, *_ = sample_frames(motor_run, 1, 1000.0, 50)
     assert len(times) == 50 and times[-1] == pytest.approx(duration)
     assert auto_prismatic_scale(motor, motor_run.q) == 5.0  # 8 mm of a 150 mm half-range
     assert auto_prismatic_scale(motor, np.array([[0.1]])) == 1.0

@@ -44,8 +44,8 @@ Prints tables and TOML-ready lists on stdout; writes no file.
 
 Usage::
 
-    python benchmarks/fit_panda_friction.py
-    python benchmarks/fit_panda_friction.py --points 800 --vmin 0.005 --vmax 2 --delta 2
+    python studies/fit_panda_friction.py
+    python studies/fit_panda_friction.py --points 800 --vmin 0.005 --vmax 2 --delta 2
 """
 
 from __future__ import annotations

@@ -39,8 +39,8 @@ takes the generic constraints: ``constraintDynamics``, ``initConstraintDynamics`
 
 Usage::
 
-    python benchmarks/friction_solver_study.py            # table + conclusion
-    python benchmarks/friction_solver_study.py --json     # JSON object
+    python studies/friction_solver_study.py            # table + conclusion
+    python studies/friction_solver_study.py --json     # JSON object
 """
 
 from __future__ import annotations

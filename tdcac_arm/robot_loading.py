@@ -1,0 +1,236 @@
+"""Finding and reading robot descriptions: names, robot TOML files, URDF and example-robot-data.
+
+Owns everything between a robot name (or file) and a Pinocchio model: which names exist,
+what a name resolves to, the robot TOML schema, URDF parsing, example-robot-data loading,
+locking joints (model reduction) and the lazily built visual geometry. Turning parameter
+tables into Friction / Actuator / Encoder objects is :meth:`tdcac_arm.robot.Robot.with_params`'s
+job; a :class:`RobotFile` only carries the tables.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Literal, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ._data import bundled_names, data_dir
+from .errors import ConfigError, FormatError, UnknownNameError
+from .io import load_toml
+
+__all__ = ["bundled_robot_names", "example_robot_data_names", "RobotSource", "resolve_robot",
+           "RobotFile", "read_robot_file", "VisualSource", "LoadedModel", "load_urdf",
+           "load_example_robot_data"]
+
+# "description" and "source" are documentation only: accepted, not used.
+_TOML_KEYS = {"name", "description", "urdf", "example_robot_data", "package_dirs",
+              "locked_joints", "home", "armature", "actuator", "friction", "sensor", "source"}
+_FRICTION_KEYS = {"coulomb", "coulomb_negative", "static", "viscous", "stribeck_velocity",
+                  "stribeck_exponent", "source"}
+
+
+# ------------------------------------------------------------------------------ names
+def example_robot_data_names() -> list[str]:
+    """Robot names that example-robot-data can load (not all are fixed-base arms)."""
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover
+        return []
+    return sorted(ROBOTS)
+
+
+def bundled_robot_names() -> list[str]:
+    """Names of the parameter files in robots/."""
+    return bundled_names("robots")
+
+
+@dataclass(frozen=True)
+class RobotSource:
+    """What a robot name (or a robot file's model entry) stands for.
+
+    Attributes:
+        kind: ``"robot_file"`` (a robot TOML), ``"example_robot_data"`` or ``"urdf"``.
+        where: the file path, or the example-robot-data name.
+    """
+
+    kind: Literal["robot_file", "example_robot_data", "urdf"]
+    where: Path | str
+
+
+def resolve_robot(name: str | Path) -> RobotSource:
+    """Resolve ``name`` to a bundled robot file, an example-robot-data name or a file.
+
+    Tried in that order: ``robots/<name>.toml``, an example-robot-data name, then a path to
+    a ``.urdf`` or ``.toml`` file (any other existing path is read as a URDF).
+    Raises FormatError for a missing file and UnknownNameError for anything else.
+    """
+    s = str(name)
+    bundled = bundled_robot_names()
+    if s in bundled:
+        return RobotSource("robot_file", data_dir("robots") / f"{s}.toml")
+    erd = example_robot_data_names()
+    if s in erd:
+        return RobotSource("example_robot_data", s)
+    p = Path(s)
+    if s.endswith((".urdf", ".toml")) or p.exists():
+        if not p.exists():
+            raise FormatError(f"robot file {s!r} does not exist")
+        return RobotSource("robot_file" if p.suffix == ".toml" else "urdf", p)
+    raise UnknownNameError("robot", s, bundled + erd)
+
+
+# -------------------------------------------------------------------------- robot TOML
+@dataclass(frozen=True)
+class RobotFile:
+    """A validated robot TOML file (format: robots/*.toml, docs/robots.md).
+
+    Attributes:
+        path: the file.
+        model: where the model comes from: a ``"urdf"`` path (resolved against the file's
+            folder) or an ``"example_robot_data"`` name.
+        package_dirs: mesh folders, resolved against the file's folder.
+        options: keyword arguments of ``Robot.from_urdf`` / ``Robot.from_example_robot_data``
+            (name, locked_joints, home, and the armature/friction/actuator/encoder tables).
+    """
+
+    path: Path
+    model: RobotSource
+    package_dirs: tuple[Path, ...]
+    options: dict[str, Any]
+
+
+def read_robot_file(path: str | Path) -> RobotFile:
+    """Read and check a robot TOML; FormatError if unreadable, ConfigError for a bad key."""
+    p = Path(path)
+    spec = load_toml(p, "robot file")
+    unknown = sorted(set(spec) - _TOML_KEYS)
+    if unknown:
+        raise ConfigError(f"{p.name}: key", unknown[0],
+                          f"unknown robot key; allowed: {', '.join(sorted(_TOML_KEYS))}")
+    fr = dict(spec.get("friction", {}))
+    bad = sorted(set(fr) - _FRICTION_KEYS)
+    if bad:
+        raise ConfigError(f"{p.name}: friction key", bad[0],
+                          f"allowed: {', '.join(sorted(_FRICTION_KEYS))}")
+    fr.pop("source", None)
+    if ("urdf" in spec) == ("example_robot_data" in spec):
+        raise ConfigError(f"{p.name}: source", sorted(set(spec) & {"urdf", "example_robot_data"}),
+                          "give exactly one of 'urdf' (a path) or 'example_robot_data' (a name)")
+    options = dict(name=spec.get("name", p.stem), locked_joints=spec.get("locked_joints", ()),
+                   friction=fr, armature=spec.get("armature"), actuator=spec.get("actuator"),
+                   encoder=spec.get("sensor"), home=spec.get("home"))
+    if "urdf" in spec:
+        return RobotFile(p, RobotSource("urdf", p.parent / spec["urdf"]),
+                         tuple(p.parent / d for d in spec.get("package_dirs", [])), options)
+    return RobotFile(p, RobotSource("example_robot_data", spec["example_robot_data"]), (), options)
+
+
+# ------------------------------------------------------------------------------ models
+@dataclass(frozen=True)
+class VisualSource:
+    """The visual geometry of a loaded model, built on request (meshes load on first use).
+
+    Attributes:
+        build: makes the visual GeometryModel of ``full_model``.
+        full_model: the model as loaded, before any joint was locked.
+        locked_joints: joints of ``full_model`` frozen at ``q_ref`` in the reduced model.
+        q_ref: full-model configuration the locked joints are frozen at, rad or m.
+    """
+
+    build: Callable[[pin.Model], pin.GeometryModel]
+    full_model: pin.Model
+    locked_joints: tuple[str, ...]
+    q_ref: np.ndarray
+
+    def geometry(self) -> pin.GeometryModel:
+        """Visual geometry matching the reduced model (joint placements in m)."""
+        geom = self.build(self.full_model)
+        if self.locked_joints:
+            ids = [list(self.full_model.names).index(j) for j in self.locked_joints]
+            _, geom = pin.buildReducedModel(self.full_model, geom, ids, self.q_ref)
+        return geom
+
+
+@dataclass(frozen=True)
+class LoadedModel:
+    """A model ready for a Robot: joints locked, home configuration, visuals, provenance.
+
+    Attributes:
+        model: the (reduced) model; a copy the caller may change.
+        home: configuration of ``model``, rad or m (read-only).
+        visual: how to build its visual geometry.
+        source: where it came from (``{"urdf": path}`` or ``{"example_robot_data": name}``).
+    """
+
+    model: pin.Model
+    home: np.ndarray
+    visual: VisualSource
+    source: dict
+
+
+def load_urdf(path: str | Path, package_dirs: Sequence[str | Path] = (),
+              locked_joints: Sequence[str] = (), home: Any = None) -> LoadedModel:
+    """Parse a URDF and lock ``locked_joints`` at ``home`` (full model, rad or m).
+
+    ``package_dirs`` (default: the URDF's folder) are searched for ``package://`` meshes.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FormatError(f"URDF file {str(p)!r} does not exist")
+    try:
+        model = pin.buildModelFromUrdf(str(p))
+    except Exception as exc:  # pinocchio raises ValueError/RuntimeError with C++ text
+        raise FormatError(f"URDF file {str(p)!r} could not be parsed: {exc}") from None
+    dirs = [str(d) for d in package_dirs] or [str(p.parent)]
+
+    def visual(m: pin.Model) -> pin.GeometryModel:
+        return pin.buildGeomFromUrdf(m, str(p), pin.GeometryType.VISUAL, package_dirs=dirs)
+
+    return _lock_joints(model, visual, locked_joints, home, {"urdf": str(p.resolve())})
+
+
+def load_example_robot_data(name: str, locked_joints: Sequence[str] = (),
+                            home: Any = None) -> LoadedModel:
+    """Load an example-robot-data robot and lock ``locked_joints`` at ``home`` (rad or m)."""
+    names = example_robot_data_names()
+    if name not in names:
+        raise UnknownNameError("example-robot-data robot", name, names)
+    wrapper = _erd_load(name)
+    vis = wrapper.visual_model
+    return _lock_joints(wrapper.model, lambda m: vis, locked_joints, home,
+                        {"example_robot_data": name})
+
+
+@functools.lru_cache(maxsize=16)
+def _erd_load(name: str) -> Any:
+    """example_robot_data.load, once per process (it parses the URDF and loads every mesh;
+    _lock_joints copies the model, and geometry models are only read)."""
+    import example_robot_data as erd
+
+    return erd.load(name)
+
+
+def _lock_joints(model: pin.Model, visual: Callable[[pin.Model], pin.GeometryModel],
+                 locked_joints: Sequence[str], home: Any, source: dict) -> LoadedModel:
+    q_ref = pin.neutral(model) if home is None else np.asarray(home, float)
+    if q_ref.shape != (model.nq,):
+        raise ConfigError("home", home, f"expected {model.nq} values (full model, before locking)")
+    if locked_joints:
+        names = list(model.names)
+        ids = []
+        for jn in locked_joints:
+            if jn not in names or jn == "universe":
+                raise UnknownNameError("joint", jn, names[1:])
+            ids.append(names.index(jn))
+        reduced = pin.buildReducedModel(model, ids, q_ref)
+        q_home = np.concatenate([q_ref[model.idx_qs[j]:model.idx_qs[j] + model.nqs[j]]
+                                 for j in range(1, model.njoints) if j not in ids])
+    else:
+        reduced = model.copy()
+        q_home = q_ref.copy()
+    q_home.setflags(write=False)
+    return LoadedModel(reduced, q_home, VisualSource(visual, model, tuple(locked_joints), q_ref),
+                       source)

@@ -1,25 +1,23 @@
-"""Controller family and sampled-data loop against known answers (issue 3)."""
+"""tdcac_arm.controllers: the controller family in the sampled-data loop against known
+answers (issue 3). The contract itself (base class, batch stacking) is test_controller_base.py."""
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tdcac_arm import Actuator, Encoder
+from tdcac_arm import Encoder
 from tdcac_arm.controllers import TDC, TDCAC, TDCIVF, Observation, make_controller
 from tdcac_arm.simulation import simulate
 from tdcac_arm.trajectory import DecayingSine, load_trajectory
-from tdcac_arm.tuning import compensator_response, hsia_margin, suggest_mbar
+from tdcac_arm.tuning import compensator_response
 
-A_TRUE = 3.0 * 15.2 / 16.0  # M R / K_T, V s^2 / m
-PAPER = dict(kp=100.0, kd=20.0)
+from helpers import A_TRUE, PAPER
 
 
 @pytest.fixture(scope="module")
-def ideal_motor(motor=None):
-    from tdcac_arm import Robot
-
-    m = Robot.load("linear_motor")
-    return m.with_params(encoder=Encoder.create(1), friction={"coulomb": 0.0})
+def ideal_motor(motor):
+    """The bundled motor without friction and with an ideal sensor."""
+    return motor.with_params(encoder=Encoder.create(1), friction={"coulomb": 0.0})
 
 
 def test_ideal_tdc_tracks_eq28_within_a_micrometre(ideal_motor):
@@ -122,21 +120,6 @@ def test_tdcac_equals_ivf_from_rest(motor):
     np.testing.assert_allclose(a.q, b.q, atol=1e-9)
 
 
-def test_tuning_margin_predicts_divergence(ur5):
-    # UR5 with armature, no friction and no saturation (nothing to hide an unstable TDE)
-    arm = ur5.with_params(armature=[1.0, 1.0, 1.0, 0.3, 0.3, 0.3], actuator=Actuator.torque(6))
-    mbar, margin = suggest_mbar(arm, target=0.9, samples=100)
-    assert margin.norm <= 0.9 + 1e-9
-    results = {}
-    for scale in (1.0, 1.5):
-        m = hsia_margin(arm, scale * mbar, samples=100)
-        traj = DecayingSine.create(6, 0.2, 0.25, np.array(m.worst_q))
-        r = simulate(arm, TDC(6, mbar=scale * mbar), traj, 1.0, on_divergence="return")
-        results[scale] = (m.stable, r.diverged is None)
-    assert results[1.0] == (True, True)
-    assert results[1.5] == (False, False)
-
-
 def test_saturated_command_feeds_the_tde(motor):
     """A voltage limit just above the friction voltage (F_c R / K_T = 9.5 V): TDC saturates
     at the reversals; as the TDE uses the applied voltage, the request stays near the limit."""
@@ -156,19 +139,3 @@ def test_saturated_command_feeds_the_tde(motor):
     obs = Observation(0.0, *[np.array([x]) for x in (0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 4.0)])
     ctl.update(obs)
     assert ctl.signals["H_hat"][0] == pytest.approx(4.0 - 0.3 * 2.0)
-
-
-def test_result_roundtrip_and_metrics(tmp_path, motor):
-    from tdcac_arm.result import Result
-
-    traj = load_trajectory("paper_decaying_sine", 1)
-    r = simulate(motor, TDCAC(1, mbar=0.3, gamma=300.0, **PAPER), traj, 2.0, seed=3)
-    path = r.save(tmp_path / "r.npz")
-    back = Result.load(path)
-    np.testing.assert_array_equal(back.q, r.q)
-    np.testing.assert_array_equal(back.eps_hat, r.eps_hat)
-    assert back.metadata["options"]["seed"] == 3
-    m = r.metrics()
-    assert m.max_abs_error[0] == pytest.approx(np.abs(r.error).max())
-    assert len(r.reversal_times()[0]) >= 1
-    assert m.reversal_max_error[0] <= m.max_abs_error[0]

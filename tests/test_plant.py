@@ -1,14 +1,15 @@
-"""Plant validation against exactly known answers (issue 2, item 8)."""
+"""tdcac_arm.plant: the exact dry-friction plant (LCP step, stick/slip) against known answers
+(issue 2, item 8). The friction laws it applies are in test_friction.py."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 from scipy.integrate import solve_ivp
 
-from tdcac_arm import Friction, Plant
+from tdcac_arm import Plant
 from tdcac_arm.plant import solve_box_lcp
 
-from conftest import force_driven_motor
+from helpers import force_driven_motor
 
 M = 3.0  # mover mass, kg
 
@@ -21,8 +22,8 @@ def energy(robot, q, v):
     return 0.5 * v @ Mq @ v + pin.computePotentialEnergy(model, data, q), 0.5 * v @ Mq @ v
 
 
-def test_ur5_energy_conserved_without_friction(ur5):
-    robot = ur5.with_params(armature=0.05)
+def test_ur5_energy_conserved_without_friction(bare_ur5):
+    robot = bare_ur5.with_params(armature=0.05)
     plant = Plant(robot, 1e-4, friction=False)
     plant.reset(q=np.array([0.3, -1.2, 1.0, 0.4, -0.6, 0.2]), v=np.array([0.5, 0, -0.5, 1, 0, -1.0]))
     e0, _ = energy(robot, plant.state.q, plant.state.v)
@@ -37,8 +38,8 @@ def test_ur5_energy_conserved_without_friction(ur5):
     assert drift / kmax <= 1e-3
 
 
-def test_plant_acceleration_is_pin_aba(ur5, rng):
-    robot = ur5.with_params(armature=np.linspace(0.1, 0.6, 6))
+def test_plant_acceleration_is_pin_aba(bare_ur5, rng):
+    robot = bare_ur5.with_params(armature=np.linspace(0.1, 0.6, 6))
     plant = Plant(robot, 1e-4, friction=False)
     for _ in range(5):
         q, v, tau = rng.uniform(-3, 3, 6), rng.uniform(-1, 1, 6), rng.uniform(-50, 50, 6)
@@ -174,9 +175,9 @@ def test_stick_slip_with_breakaway_jump_converges_first_order():
     assert 2.5 < e1 / e2 < 10  # first order: ~5x for a 5x smaller step
 
 
-def test_ur5_holds_pose_with_static_friction_and_falls_without(ur5):
+def test_ur5_holds_pose_with_static_friction_and_falls_without(bare_ur5):
     q0 = np.array([0.0, -1.0, 1.2, -0.5, 0.8, 0.0])
-    robot = ur5.with_params(armature=0.1)
+    robot = bare_ur5.with_params(armature=0.1)
     g = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q0)
     hold = robot.with_params(friction={"coulomb": np.abs(g) * 1.2 + 0.5})
     plant = Plant(hold, 1e-4)
@@ -232,67 +233,3 @@ def test_box_lcp_matches_brute_force(rng):
         stick = st == 0
         assert (w[stick] == 0).all()
         assert (w[(st > 0) & (mu > 0)] >= -1e-12).all() and (w[(st < 0) & (mu > 0)] <= 1e-12).all()
-
-
-def test_friction_parameters_are_validated():
-    from tdcac_arm import ConfigError, ShapeError
-
-    with pytest.raises(ConfigError, match="static"):
-        Friction.create(2, coulomb=5.0, static=3.0)
-    with pytest.raises(ConfigError, match="coulomb"):
-        Friction.create(2, coulomb=-1.0)
-    with pytest.raises(ConfigError, match="stribeck_velocity"):
-        Friction.create(2, coulomb=1.0, static=2.0, stribeck_velocity=0.0)
-    with pytest.raises(ShapeError, match="2 values"):
-        Friction.create(2, coulomb=[1.0, 2.0, 3.0])
-    with pytest.raises(ConfigError, match="finite"):
-        Friction.create(1, viscous=float("nan"))
-
-
-def test_stribeck_curve_is_the_applied_sliding_friction():
-    """Drive at a force that balances the Stribeck curve at v: the recorded friction equals
-    F_c + (F_s - F_c) exp(-|v/v_s|^delta) + b v at the sliding velocity."""
-    fc, fs, vs, b = 10.0, 14.0, 0.02, 3.0
-    robot = force_driven_motor(coulomb=fc, static=fs, viscous=b, stribeck_velocity=vs,
-                               stribeck_exponent=2.0)
-    plant = Plant(robot, 1e-4)
-    for v in (0.005, 0.02, 0.05, 0.2):
-        plant.reset(v=np.array([v]))
-        plant.step(np.zeros(1))
-        expected = fc + (fs - fc) * np.exp(-((v / vs) ** 2)) + b * plant.state.v[0]
-        assert plant.friction_torque[0] == pytest.approx(expected, rel=1e-12)
-
-
-def test_asymmetric_coulomb():
-    plant = Plant(force_driven_motor(coulomb=4.0, coulomb_negative=7.0), 1e-4)
-    plant.reset(v=np.array([0.1]))
-    plant.step(np.zeros(1))
-    assert plant.friction_torque[0] == pytest.approx(4.0)
-    plant.reset(v=np.array([-0.1]))
-    plant.step(np.zeros(1))
-    assert plant.friction_torque[0] == pytest.approx(-7.0)
-
-
-def test_lugre_is_the_smooth_alternative():
-    """LuGre: at steady sliding its force is g(v) + sigma2 v (closed form); under a constant
-    force below breakaway it creeps, which the exact law does not."""
-    from tdcac_arm import LuGre
-
-    fc, fs, vs = 10.0, 12.0, 0.01
-    lugre = LuGre.create(1, sigma0=1e5, sigma1=300.0, sigma2=2.0, coulomb=fc, static=fs,
-                         stribeck_velocity=vs)
-    v = 0.05
-    z_force = 0.0
-    for _ in range(20000):  # bristles at constant velocity reach their steady state
-        z_force = lugre.step(np.array([v]), 1e-5)[0]
-    g = fc + (fs - fc) * np.exp(-((v / vs) ** 2))
-    assert z_force == pytest.approx(g, rel=1e-6)
-
-    robot = force_driven_motor(coulomb=fc, static=fs)
-    plant = Plant(robot, 1e-4, lugre=LuGre.create(1, sigma0=1e5, sigma1=300.0, coulomb=fc,
-                                                  static=fs, stribeck_velocity=vs))
-    plant.run(np.array([0.9 * fs]), 50000)  # 5 s at 90 % of breakaway
-    creep = plant.state.q[0]
-    exact = Plant(robot, 1e-4)
-    exact.run(np.array([0.9 * fs]), 50000)
-    assert creep > 1e-6 and exact.state.q[0] == 0.0

@@ -1,0 +1,129 @@
+"""tdcac_arm.result: metrics computed by hand on a tiny synthetic Result, and the .npz file
+(round trip bit for bit, reproducible bytes, typed errors)."""
+
+import numpy as np
+import pytest
+
+from tdcac_arm import DivergenceError, FormatError
+from tdcac_arm.controllers import TDCAC
+from tdcac_arm.result import FORMAT_VERSION, Result, summary_row
+from tdcac_arm.simulation import simulate
+from tdcac_arm.trajectory import load_trajectory
+
+from helpers import PAPER
+
+T = np.arange(11) / 10  # 0, 0.1, ..., 1.0 s
+# joint 0: the reference velocity reverses once, at t = 0.5 s; joint 1: never
+QDOT_REF = np.column_stack([[1.0] * 5 + [-1.0] * 6, [1.0] * 11])
+E = np.column_stack([[5.0, -4.0, 3.0, 0.2, 0.5, -0.7, 0.2, 0.1, -0.3, 1.5, 0.4],
+                     [-9.0, 0.0, 0.0, 1.0, -2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0]])
+U = np.column_stack([[0.0, 1.0, 0.0, 2.0, 2.0, 2.0, 1.0, 1.0, 1.0, 1.0, 0.0], np.zeros(11)])
+TAU = np.column_stack([np.full(11, 3.0), np.arange(11.0)])
+
+
+def synthetic(diverged=None, signals=None) -> Result:
+    q_ref = np.column_stack([np.sin(T), np.cos(T)])
+    return Result(t=T, q=q_ref - E, qdot=np.zeros((11, 2)), q_ref=q_ref, qdot_ref=QDOT_REF,
+                  command=2 * U, applied_command=U, applied_torque=TAU,
+                  friction_torque=np.full((11, 2), -1.0), signals=signals or {},
+                  joint_names=["a", "b"], metadata={"note": "synthetic", "n": [1, 2]},
+                  diverged=diverged)
+
+
+def test_error_and_reversal_times():
+    r = synthetic()
+    np.testing.assert_allclose(r.error, E, atol=1e-15)
+    rev = r.reversal_times()
+    assert [list(x) for x in rev] == [[0.5], []]
+
+
+def test_metrics_by_hand_after_settle():
+    """settle = 0.25 s keeps samples 3..10 (t = 0.3 ... 1.0); the reversal window of 0.1 s
+    around t = 0.5 holds samples 4, 5, 6."""
+    m = synthetic().metrics(settle=0.25, window=0.1)
+    assert m.joints == ["a", "b"] and m.settle == 0.25 and m.window == 0.1 and not m.diverged
+    kept = E[3:]
+    assert m.max_abs_error == pytest.approx([1.5, 2.0], abs=1e-12)  # the 5.0 and -9.0 came before
+    assert m.rms_error == pytest.approx(np.sqrt((kept**2).mean(axis=0)), rel=1e-12)
+    assert m.rms_error[1] == pytest.approx(np.sqrt((1 + 4 + 4) / 8), rel=1e-12)
+    assert m.reversal_max_error == pytest.approx([0.7, 0.0], abs=1e-12)
+    assert m.effort_rms == pytest.approx([3.0, np.sqrt((np.arange(3.0, 11.0) ** 2).mean())], rel=1e-12)
+    # total variation of the applied command counts every sample, settled or not
+    assert m.command_total_variation == pytest.approx([1 + 1 + 2 + 1 + 1, 0.0], abs=1e-12)
+
+
+def test_metrics_without_settle_and_with_a_wider_window():
+    m = synthetic().metrics()
+    assert m.max_abs_error == pytest.approx([5.0, 9.0], abs=1e-12)
+    assert m.rms_error[0] == pytest.approx(np.sqrt((E[:, 0] ** 2).mean()), rel=1e-12)
+    wide = synthetic().metrics(window=0.25)  # samples 3..7 around t = 0.5
+    assert wide.reversal_max_error[0] == pytest.approx(0.7, abs=1e-12)
+    wider = synthetic().metrics(window=0.35)  # samples 2..8
+    assert wider.reversal_max_error[0] == pytest.approx(3.0, abs=1e-12)
+    late = synthetic().metrics(settle=0.55)  # the reversal window lies before the settle time
+    assert late.reversal_max_error[0] == pytest.approx(0.2, abs=1e-12)  # sample 6 only
+    everything = synthetic().metrics(settle=5.0)  # nothing after settle: every sample counts
+    assert everything.max_abs_error == m.max_abs_error
+
+
+def test_summary_rows():
+    r = synthetic()
+    row = r.summary(settle=0.25, extra=("reversal_max_error",))
+    assert set(row) == {"max_abs_error", "rms_error", "reversal_max_error", "diverged"}
+    assert row["diverged"] is False and row["max_abs_error"] == pytest.approx([1.5, 2.0])
+    err = DivergenceError(0.7, "b", "|error| 2 > bound 1")
+    bad = summary_row([1.0], [0.5], err)
+    assert bad == {"max_abs_error": [1.0], "rms_error": [0.5], "diverged": True,
+                   "divergence": str(err)}
+    assert "diverged at t = 0.7 s on joint 'b'" in bad["divergence"]
+    assert synthetic(diverged=err).metrics().diverged
+
+
+def test_save_load_round_trip_is_bit_identical(tmp_path, rng):
+    signals = {"H_hat": rng.standard_normal((11, 2)), "eps_hat": rng.standard_normal((11, 2))}
+    r = synthetic(diverged=DivergenceError(0.9, "a", "non-finite command or state"),
+                  signals=signals)
+    r = Result(**{**r.__dict__, "q": r.q + rng.standard_normal((11, 2)) * 1e-7,
+                  "qdot": np.array([[np.nan, np.inf]] * 11)})
+    back = Result.load(r.save(tmp_path / "r.npz"))
+    for k in ("t", "q", "qdot", "q_ref", "qdot_ref", "command", "applied_command",
+              "applied_torque", "friction_torque"):
+        a, b = getattr(r, k), getattr(back, k)
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), k
+    assert sorted(back.signals) == ["H_hat", "eps_hat"]
+    for k, v in signals.items():
+        assert back.signals[k].tobytes() == v.tobytes()
+    assert back.joint_names == ["a", "b"] and back.metadata == r.metadata
+    d = back.diverged
+    assert (d.t, d.joint, d.reason) == (0.9, "a", "non-finite command or state")
+    assert Result.load(synthetic().save(tmp_path / "ok.npz")).diverged is None
+
+
+def test_same_result_gives_the_same_file_bytes(tmp_path):
+    a = synthetic().save(tmp_path / "a.npz").read_bytes()
+    b = synthetic().save(tmp_path / "b.npz").read_bytes()
+    assert a == b and FORMAT_VERSION >= 1
+
+
+def test_load_errors_are_format_errors(tmp_path):
+    with pytest.raises(FormatError, match="does not exist"):
+        Result.load(tmp_path / "missing.npz")
+    np.savez(tmp_path / "other.npz", x=np.zeros(3))
+    with pytest.raises(FormatError, match="not a tdcac_arm result"):
+        Result.load(tmp_path / "other.npz")
+
+
+def test_result_roundtrip_and_metrics(tmp_path, motor):
+    from tdcac_arm.result import Result
+
+    traj = load_trajectory("paper_decaying_sine", 1)
+    r = simulate(motor, TDCAC(1, mbar=0.3, gamma=300.0, **PAPER), traj, 2.0, seed=3)
+    path = r.save(tmp_path / "r.npz")
+    back = Result.load(path)
+    np.testing.assert_array_equal(back.q, r.q)
+    np.testing.assert_array_equal(back.eps_hat, r.eps_hat)
+    assert back.metadata["options"]["seed"] == 3
+    m = r.metrics()
+    assert m.max_abs_error[0] == pytest.approx(np.abs(r.error).max())
+    assert len(r.reversal_times()[0]) >= 1
+    assert m.reversal_max_error[0] <= m.max_abs_error[0]

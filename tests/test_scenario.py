@@ -1,0 +1,121 @@
+"""tdcac_arm.scenario: dotted-key overrides, the bundled files left alone, controllers built
+from the scenario (gain overrides, M_bar = "auto"), payload on the plant only."""
+
+import copy
+
+import pytest
+
+from tdcac_arm import ConfigError, UnknownNameError
+from tdcac_arm._data import data_dir
+from tdcac_arm.controllers import make_controller
+from tdcac_arm.io import load_toml
+from tdcac_arm.scenario import apply_override, bundled_scenarios, load_scenario, scenario_from_dict
+
+from helpers import A_TRUE
+
+MOTOR = {"robot": "linear_motor", "trajectory": "paper_decaying_sine", "duration": 0.1,
+         "controllers": {"tdc": {"mbar": 0.3}, "tdcac": {"mbar": 0.3, "gamma": 10.0}}}
+
+
+def test_apply_override_sets_dotted_keys_and_creates_tables():
+    spec = {"duration": 8.0, "controllers": {"tdcac": {"mbar": 0.3, "gamma": 1333.0}}}
+    apply_override(spec, "controllers.tdcac.gamma", 5.0)
+    apply_override(spec, "controllers.tdc.kp", 50.0)  # a new table
+    apply_override(spec, "sensor.noise_std", 1e-6)
+    apply_override(spec, "duration", 0.5)
+    assert spec == {"duration": 0.5, "sensor": {"noise_std": 1e-6},
+                    "controllers": {"tdcac": {"mbar": 0.3, "gamma": 5.0}, "tdc": {"kp": 50.0}}}
+
+
+def test_apply_override_turns_a_robot_name_into_a_table():
+    spec = {"robot": "ur5"}
+    apply_override(spec, "robot.friction.coulomb", 2.0)
+    assert spec == {"robot": {"name": "ur5", "friction": {"coulomb": 2.0}}}
+
+
+@pytest.mark.parametrize("key, needle", [
+    ("bogus.key", "unknown top-level key 'bogus'"),
+    ("nonsense", "unknown top-level key 'nonsense'"),
+    ("controllers..gamma", "dotted key"),
+    ("duration.x", "'duration' is not a table"),
+])
+def test_apply_override_errors_name_the_key(key, needle):
+    spec = {"duration": 1.0}
+    with pytest.raises(ConfigError) as info:
+        apply_override(spec, key, 1.0)
+    assert needle in str(info.value) and key in str(info.value)
+
+
+def test_unknown_override_key_is_a_config_error_naming_it():
+    with pytest.raises(ConfigError) as info:
+        load_scenario("paper_linear_motor", {"durration": 1.0})
+    assert "durration" in str(info.value)
+    with pytest.raises(ConfigError) as info:  # a known table, an unknown key inside it
+        load_scenario("paper_linear_motor", {"robot.mass": 3.0})
+    assert "robot.mass" in str(info.value)
+
+
+def test_overrides_do_not_change_the_bundled_file():
+    path = data_dir("scenarios") / "paper_linear_motor.toml"
+    before = path.read_bytes()
+    spec_before = copy.deepcopy(load_toml(path))
+    sc = load_scenario("paper_linear_motor", {"duration": 0.5, "controllers.tdcac.gamma": 5.0,
+                                              "robot.friction.coulomb": 1.0})
+    assert sc.duration == 0.5 and sc.controller("tdcac").gamma[0] == 5.0
+    assert sc.robot.friction.coulomb[0] == 1.0
+    assert path.read_bytes() == before and load_toml(path) == spec_before
+    fresh = load_scenario("paper_linear_motor")
+    assert fresh.duration == 8.0 and fresh.controller("tdcac").gamma[0] == 1333.0
+    assert fresh.robot.friction.coulomb[0] == pytest.approx(2.6893)
+    assert "paper_linear_motor" in bundled_scenarios()
+
+
+def test_scenario_from_dict_leaves_its_argument_alone():
+    spec = copy.deepcopy(MOTOR)
+    spec["controllers"]["tdc"] = {"mbar": "auto", "mbar_scale": 0.5}
+    kept = copy.deepcopy(spec)
+    scenario_from_dict(spec).controller("tdc")
+    assert spec == kept
+
+
+def test_controller_with_gains_override_is_fresh_and_does_not_stick():
+    sc = scenario_from_dict(MOTOR)
+    a = sc.controller("tdcac", {"gamma": 100.0, "kp": 7.0})
+    assert a.name == "tdcac" and a.gamma[0] == 100.0 and a.kp[0] == 7.0 and a.mbar[0] == 0.3
+    b = sc.controller("tdcac")
+    default = make_controller("tdcac", 1, mbar=0.3, gamma=10.0)
+    assert b is not a and b.gamma[0] == 10.0 and b.kp[0] == default.kp[0] != 7.0
+    assert sc.controller_specs["tdcac"] == {"mbar": 0.3, "gamma": 10.0}
+    with pytest.raises(UnknownNameError, match="pid"):
+        sc.controller("pid")
+    with pytest.raises(ConfigError, match="controllers.tdcac"):
+        sc.controller("tdcac", {"gamma": -1.0})
+
+
+def test_mbar_auto_is_the_tuning_suggestion_on_the_nominal_robot():
+    """On the motor, suggest_mbar(target) = (1 + target) M_u (see test_tuning.py), scaled by
+    mbar_scale; a 1 kg payload changes the plant but not the nominal model."""
+    spec = {**MOTOR, "payload": 1.0,
+            "controllers": {"tdc": {"mbar": "auto", "mbar_scale": 0.5}, "tdcac": {"mbar": "auto"}}}
+    sc = scenario_from_dict(spec)
+    assert sc.controller("tdcac").mbar[0] == pytest.approx(1.9 * A_TRUE, rel=1e-8)
+    assert sc.controller("tdc").mbar[0] == pytest.approx(0.5 * 1.9 * A_TRUE, rel=1e-8)
+    assert sc.robot.mass_matrix(sc.robot.home)[0, 0] == pytest.approx(4.0)
+    assert sc.nominal.mass_matrix(sc.nominal.home)[0, 0] == pytest.approx(3.0)
+    low = scenario_from_dict({**spec, "tuning_target": 0.5})
+    assert low.controller("tdcac").mbar[0] == pytest.approx(1.5 * A_TRUE, rel=1e-8)
+    with pytest.raises(ConfigError, match="mbar_scale"):
+        scenario_from_dict({**MOTOR, "controllers": {"tdc": {"mbar": 0.3, "mbar_scale": 2.0}}})
+
+
+def test_controller_type_key_and_loop_settings():
+    sc = scenario_from_dict({**MOTOR, "period": 5e-4, "substeps": 4, "seed": 3, "settle": 0.02,
+                             "controllers": {"slow": {"type": "tdcac", "mbar": 0.3,
+                                                      "gamma": 1.0}}})
+    assert sc.controller_names == ["slow"] and sc.controller("slow").name == "tdcac"
+    assert (sc.options.period, sc.options.substeps, sc.options.seed) == (5e-4, 4, 3)
+    assert sc.settle == 0.02 and sc.window == 0.1
+    r = sc.run()
+    assert r.metadata["scenario"] == "scenario" and r.metadata["controller_key"] == "slow"
+    assert len(r.t) == 200 and r.t[1] == pytest.approx(5e-4)
+    assert r.metadata["options"]["period"] == 5e-4 and r.metadata["options"]["seed"] == 3

@@ -26,7 +26,7 @@ def _progress_bar(quiet: bool, desc: str, total: float = 1.0):
 def cmd_list(args: argparse.Namespace) -> int:
     from ._data import bundled_names
     from .controllers import CONTROLLERS
-    from .robot import bundled_robot_names, example_robot_data_names
+    from .robot_loading import bundled_robot_names, example_robot_data_names
 
     what = args.what
     if what == "robots":
@@ -48,16 +48,21 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
+    """`tdcac-arm paper`: run and write the reproduction; print its headline numbers
+    (max |error| in mm, F_c in N, gamma in rad/s)."""
     from .paper import run_paper
 
-    d = run_paper(args.out, quiet=args.quiet, write_robot_toml=args.write_robot)
+    r = run_paper(args.out, quiet=args.quiet, write_robot_toml=args.write_robot)
     if args.json:
-        print(json.dumps({k: d[k] for k in ("tdc_max_error_mm", "tdcac_max_error_mm",
-                                              "coulomb_friction_N", "gamma_rad_s")}))
+        print(json.dumps({"tdc_max_error_mm": r.tdc_max_error_mm,
+                          "tdcac_max_error_mm": r.tdcac_max_error_mm,
+                          "coulomb_friction_N": r.coulomb_friction_N, "gamma_rad_s": r.gamma_rad_s}))
     elif not args.quiet:
-        print(f"F_c = {d['coulomb_friction_N']:.4f} N; TDC {d['tdc_max_error_mm']:.3f} mm "
-              f"(paper 0.60); TDCAC {d['tdcac_max_error_mm']:.4f} mm at gamma = "
-              f"{d['gamma_rad_s']:g} rad/s (paper 0.048). Report: {Path(args.out) / 'report.md'}")
+        s = r.setup
+        print(f"F_c = {r.coulomb_friction_N:.4f} N; TDC {r.tdc_max_error_mm:.3f} mm "
+              f"(paper {s.table2_tdc_mm:#.2g}); TDCAC {r.tdcac_max_error_mm:.4f} mm at gamma = "
+              f"{r.gamma_rad_s:g} rad/s (paper {s.table2_tdcac_mm:#.2g}). "
+              f"Report: {Path(args.out) / 'report.md'}")
     return 0
 
 
@@ -78,7 +83,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     bar.close()
     if args.live:
         from .result import Result
-        from .viz.meshcat_export import serve_live
+        from .viz.live import serve_live
 
         serve_live(sc.robot, Result.load(Path(args.out) / "result.npz"))
     if args.json:

@@ -1,65 +1,58 @@
 """Reproduce the paper's 1-DOF linear-motor experiment (Section 4, Tables 1-2, Figs. 4, 7, 8, 10).
 
+This module owns the computation (:func:`compute_paper`: setup in, one frozen
+:class:`PaperResult` out, types in :mod:`.paper_result`), writing its outputs
+(:func:`run_paper`) and the calibrated robot file (:func:`write_calibrated_robot`). The
+report text is built from the result alone in :mod:`.paper_report`; the figures are
+drawn in :mod:`.viz.paper_figures`.
+
 What is computed, in order:
 
 1. friction calibration: the Coulomb level F_c of the motor such that TDC (Table 1:
-   M_bar = 0.0003 V s^2/mm, K_D = 20, K_P = 100, L = 1 ms) has a max |error| of
-   0.60 mm on eq. 28 (Table 2), by the Illinois variant of regula falsi on
-   F_c in [0.5, 20] N (the error grows monotonically with F_c);
+   M_bar = 0.0003 V s^2/mm, K_D = 20, K_P = 100, L = 1 ms) has Table 2's max |error|
+   (0.60 mm) on eq. 28, by the Illinois variant of regula falsi on F_c in a bracket
+   (the error grows monotonically with F_c);
 2. Table 2 by prediction: TDCAC's max |error| at that friction;
 3. the gamma convention: TDCAC at gamma = 1.333 rad/s (Table 1 literally), at
-   1.333 per sample (1333 rad/s) and on a log sweep 1..3000 rad/s;
-4. the figures and the stability checks (eq. 20, Hsia).
+   1.333 per sample (1333 rad/s) and on a log sweep;
+4. the figures' data and the stability checks (eq. 20, Hsia).
 """
 
 from __future__ import annotations
 
 import json
-import math
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
 
 from .controllers import TDC, TDCAC
 from .errors import TdcacError
 from .io import atomic_write_text, ensure_dir
+from .paper_result import MM, GammaPoint, PaperResult, PaperSetup, Stability
 from .result import Result
 from .robot import Robot
 from .simulation import simulate
-from .trajectory import load_trajectory
+from .trajectory import DecayingSine, load_trajectory
 
-__all__ = ["PaperSetup", "run_paper", "calibrate_friction", "tdc_max_error"]
-
-MM = 1e3
-TABLE2 = {"tdc_mm": 0.60, "tdcac_mm": 0.048}
-
-
-@dataclass(frozen=True)
-class PaperSetup:
-    """Table 1 and Section 4 settings, SI units (M_bar 0.0003 V s^2/mm = 0.3 V s^2/m)."""
-
-    mbar: float = 0.3
-    kp: float = 100.0
-    kd: float = 20.0
-    period: float = 1e-3
-    gamma_table1: float = 1.333
-    duration: float = 8.0  # two periods of the 0.25 Hz reference, four velocity reversals
-    trajectory: str = "paper_decaying_sine"
+__all__ = ["PaperSetup", "PaperResult", "GammaPoint", "Stability", "compute_paper", "run_paper",
+           "calibrate_friction", "tdc_max_error", "impulse_response_closed_loop", "tde_errors",
+           "write_calibrated_robot"]
 
 
-def _motor(coulomb: float | None = None) -> Robot:
-    m = Robot.load("linear_motor")
+def _motor(setup: PaperSetup, coulomb: float | None = None) -> Robot:
+    m = Robot.load(setup.robot)
     return m if coulomb is None else m.with_params(friction={"coulomb": coulomb})
 
 
 def _run(setup: PaperSetup, coulomb: float, gamma: float | None) -> Result:
     ctl = (TDC(1, mbar=setup.mbar, kp=setup.kp, kd=setup.kd) if gamma is None else
            TDCAC(1, mbar=setup.mbar, kp=setup.kp, kd=setup.kd, gamma=gamma))
-    return simulate(_motor(coulomb), ctl, load_trajectory(setup.trajectory, 1), setup.duration,
-                    period=setup.period, on_divergence="return", error_bound=0.05)
+    return simulate(_motor(setup, coulomb), ctl, load_trajectory(setup.trajectory, 1),
+                    setup.duration, period=setup.period, substeps=setup.substeps,
+                    on_divergence="return", error_bound=setup.error_bound)
 
 
 def tdc_max_error(setup: PaperSetup, coulomb: float) -> float:
@@ -67,16 +60,20 @@ def tdc_max_error(setup: PaperSetup, coulomb: float) -> float:
     return float(np.abs(_run(setup, coulomb, None).error).max())
 
 
-def calibrate_friction(setup: PaperSetup, target: float = TABLE2["tdc_mm"] / MM,
-                       bracket: tuple[float, float] = (0.5, 20.0), tol: float = 1e-3,
+def calibrate_friction(setup: PaperSetup, target: float | None = None,
+                       bracket: tuple[float, float] | None = None, tol: float | None = None,
                        progress: Callable[[], None] | None = None) -> tuple[float, float, int]:
-    """F_c (N) with tdc_max_error = target (m), to ``tol`` relative; returns (F_c, error, evals)."""
-    a, b = bracket
+    """F_c (N) with tdc_max_error = ``target`` (m; default Table 2's TDC), to ``tol``
+    relative, searched in ``bracket`` (N); defaults from ``setup``. Returns (F_c N,
+    error m, simulations)."""
+    target = setup.table2_tdc_mm / MM if target is None else target
+    a, b = setup.bracket if bracket is None else bracket
+    tol = setup.tol if tol is None else tol
     fa, fb = tdc_max_error(setup, a) - target, tdc_max_error(setup, b) - target
     evals, side = 2, 0
     if fa * fb > 0:
         raise TdcacError(f"calibration: TDC max error {target} m is not reached for F_c in "
-                         f"{bracket} N")
+                         f"{(a, b)} N")
     c, fc = a, fa
     for _ in range(40):
         c = (a * fb - b * fa) / (fb - fa)
@@ -86,6 +83,7 @@ def calibrate_friction(setup: PaperSetup, target: float = TABLE2["tdc_mm"] / MM,
             progress()
         if abs(fc) <= tol * target:
             break
+        # Illinois: halve the kept end's residual when the same end survives twice
         if fc * fb > 0:
             b, fb = c, fc
             if side == -1:
@@ -99,99 +97,27 @@ def calibrate_friction(setup: PaperSetup, target: float = TABLE2["tdc_mm"] / MM,
     return c, fc + target, evals
 
 
-def _sweep_point(args: tuple[PaperSetup, float, float]) -> dict:
+def _sweep_point(args: tuple[PaperSetup, float, float]) -> GammaPoint:
     setup, coulomb, gamma = args
     r = _run(setup, coulomb, gamma)
     err = float(np.abs(r.error).max())
-    stable = r.diverged is None and err < 0.05
-    return {"gamma_rad_s": gamma, "max_error_mm": err * MM if stable else None,
-            "stable": bool(stable)}
+    stable = r.diverged is None and err < setup.error_bound
+    return GammaPoint(gamma, err * MM if stable else None, bool(stable))
 
 
-def run_paper(out: str | Path = "paper_out", *, quiet: bool = False, workers: int = 2,
-              write_robot_toml: bool = False) -> dict:
-    """Run everything, write DIR/report.md, DIR/paper.json and figures; return the json dict."""
-    from tqdm import tqdm
-
-    setup = PaperSetup()
-    out = ensure_dir(out)
-    bar = tqdm(total=6, desc="paper", disable=quiet, unit="stage")
-
-    bar.set_postfix_str("calibrating F_c")
-    fc, tdc_err, evals = calibrate_friction(setup)
-    bar.update()
-
-    bar.set_postfix_str("gamma sweep")
-    gammas = [setup.gamma_table1, setup.gamma_table1 / setup.period] + \
-        [float(g) for g in np.round(np.geomspace(1.0, 3000.0, 12), 3)]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        points = list(pool.map(_sweep_point, [(setup, fc, g) for g in gammas]))
-    literal, per_sample, sweep = points[0], points[1], points[2:]
-    bar.update()
-
-    gamma_pred = setup.gamma_table1 / setup.period
-    bar.set_postfix_str("figures")
-    tdc_run = _run(setup, fc, None)
-    ac_run = _run(setup, fc, gamma_pred)
-    figs = _figures(out, setup, tdc_run, ac_run, fc)
-    bar.update()
-
-    stability = _stability(setup, gamma_pred)
-    bar.update()
-
-    pred = per_sample["max_error_mm"]
-    data = {
-        "tdc_max_error_mm": tdc_err * MM,
-        "tdcac_max_error_mm": pred,
-        "coulomb_friction_N": fc,
-        "gamma_rad_s": gamma_pred,
-        "gamma_literal": literal,
-        "gamma_per_sample": per_sample,
-        "gamma_sweep": sweep,
-        "table2_paper": TABLE2,
-        "calibration_evaluations": evals,
-        "setup": setup.__dict__,
-        "mbar_V_s2_per_mm": setup.mbar / MM,
-        "stability": stability,
-        "figures": figs,
-        "reading_that_reproduces_table2": _which_reading(literal, per_sample),
-    }
-    atomic_write_text(out / "paper.json", json.dumps(data, indent=2))
-    atomic_write_text(out / "report.md", _report(data, setup))
-    bar.update()
-    if write_robot_toml:
-        _write_calibrated_toml(fc)
-    bar.update()
-    bar.close()
-    return data
-
-
-def _which_reading(literal: dict, per_sample: dict) -> str:
-    target = TABLE2["tdcac_mm"]
-    cands = {"literal (1.333 rad/s)": literal, "per sample (1333 rad/s)": per_sample}
-    ok = {k: v for k, v in cands.items() if v["stable"]}
-    if not ok:
-        return "neither (both unstable)"
-    best = min(ok, key=lambda k: abs(math.log(ok[k]["max_error_mm"] / target)))
-    return best
-
-
-def _stability(setup: PaperSetup, gamma: float) -> dict:
+def _stability(setup: PaperSetup, gamma: float) -> Stability:
     from .tuning import eq20_bound, hsia_margin
 
-    motor = _motor()
+    motor = _motor(setup)
     a = float(motor.mass_matrix(motor.home)[0, 0] / motor.actuator.gain[0])
     m = hsia_margin(motor, setup.mbar, samples=4)
-    return {"true_a_V_s2_per_m": a, "hsia_norm": m.norm, "hsia_stable": m.stable,
-            "eq20_bound_V_s2_per_m": {"gamma_0": float(eq20_bound(motor, setup.period, 0.0, 4)[0]),
-                                      f"gamma_{gamma:g}": float(eq20_bound(motor, setup.period,
-                                                                           gamma, 4)[0])},
-            "mbar_V_s2_per_m": setup.mbar}
+    return Stability(a, m.norm, m.stable, float(eq20_bound(motor, setup.period, 0.0, 4)[0]),
+                     float(eq20_bound(motor, setup.period, gamma, 4)[0]), gamma, setup.mbar)
 
 
-def _tde_errors(r: Result, setup: PaperSetup) -> tuple[np.ndarray, np.ndarray]:
+def tde_errors(r: Result, setup: PaperSetup) -> tuple[np.ndarray, np.ndarray]:
     """eps = u + eps_hat - xddot (eq. 13 with the compensator) and eps_tilde = eps_hat - eps,
-    from the true logged velocities (xddot averaged over each period)."""
+    m/s^2 per sample, from the true logged velocities (xddot averaged over each period)."""
     L = setup.period
     e, edot = r.error[:-1, 0], (r.qdot_ref - r.qdot)[:-1, 0]
     traj = load_trajectory(setup.trajectory, 1)
@@ -203,85 +129,18 @@ def _tde_errors(r: Result, setup: PaperSetup) -> tuple[np.ndarray, np.ndarray]:
     return eps, eps_hat - eps
 
 
-def _figures(out: Path, setup: PaperSetup, tdc: Result, ac: Result, fc: float) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .tuning import compensator_response
-
-    names = []
-
-    from .viz.plots import save_figure
-
-    def save(fig: Any, name: str) -> None:
-        save_figure(fig, out / name)
-        names.append(name)
-
-    # Fig. 10 analogue
-    fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
-    for a_, r, lab in ((ax[0], tdc, "TDC"), (ax[1], ac, f"TDCAC, gamma = {setup.gamma_table1 / setup.period:g} rad/s")):
-        a_.plot(r.t, r.error[:, 0] * MM, lw=0.8)
-        for tr in r.reversal_times()[0]:
-            a_.axvline(tr, color="r", ls=":", lw=0.8)
-        a_.set_ylabel("error, mm")
-        a_.set_title(f"{lab}: max |e| = {np.abs(r.error).max() * MM:.3f} mm (F_c = {fc:.3f} N)")
-    ax[1].set_xlabel("t, s (dotted: reference velocity reversals)")
-    fig.tight_layout()
-    save(fig, "fig10_tracking_error.png")
-
-    # Fig. 4: |G(jw)|
-    w = np.geomspace(0.1, 1e4, 400)
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for g in (1.0, 10.0, 100.0, 1000.0):
-        ax.semilogx(w, np.abs(compensator_response(g, w)), label=f"gamma = {g:g} rad/s")
-    ax.set_xlabel("omega, rad/s")
-    ax.set_ylabel("|G(j omega)| = |eps_tilde / eps|")
-    ax.legend()
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    save(fig, "fig4_compensator_magnitude.png")
-
-    # Fig. 7: power spectra of eps and eps_tilde from the simulated TDCAC run
-    eps, eps_t = _tde_errors(ac, setup)
-    f = np.fft.rfftfreq(eps.size, setup.period)
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for x, lab in ((eps, "eps (TDE error, filter input)"), (eps_t, "eps_tilde (filter output)")):
-        ax.loglog(f[1:], (np.abs(np.fft.rfft(x - x.mean())) ** 2)[1:] / x.size, lw=0.7, label=lab)
-    ax.axvline(setup.gamma_table1 / setup.period / (2 * np.pi), color="k", ls="--", lw=0.8,
-               label="gamma / 2 pi")
-    ax.set_xlabel("frequency, Hz")
-    ax.set_ylabel("power, (m/s^2)^2 / Hz-bin")
-    ax.legend()
-    fig.tight_layout()
-    save(fig, "fig7_power_spectra.png")
-
-    # Fig. 8: eq. 23's response to Delta_H = delta(t - 1), from the implemented closed loop
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for g in (10.0, 50.0, 100.0):
-        t, e = impulse_response_closed_loop(g, setup)
-        ax.plot(t, e * MM, label=f"gamma = {g:g}")
-    ax.set_xlabel("t, s")
-    ax.set_ylabel("e, mm")
-    ax.set_title("closed-loop error for Delta_H = delta(t - 1) (ideal motor, M_bar = true a)")
-    ax.legend()
-    fig.tight_layout()
-    save(fig, "fig8_error_dynamics.png")
-    return names
-
-
 def impulse_response_closed_loop(gamma: float, setup: PaperSetup,
                                  duration: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
-    """Error of the simulated loop (frictionless motor, ideal sensor, M_bar = true a, no
-    voltage limit) when H steps by 1/L V at t = 1 s, i.e. Delta_H = 1.0 delta(t - 1) V s."""
+    """(t s, error m) of the simulated loop (frictionless motor, ideal sensor, M_bar = true
+    a, no voltage limit) for ``duration`` s when H steps by 1/L V at t = 1 s, i.e.
+    Delta_H = 1.0 delta(t - 1) V s; ``gamma`` in rad/s."""
     from .sensors import Encoder
 
-    motor = _motor(0.0).with_params(encoder=Encoder.create(1), actuator={"voltage_limit": np.inf})
+    motor = _motor(setup, 0.0).with_params(encoder=Encoder.create(1),
+                                           actuator={"voltage_limit": np.inf})
     gain = float(motor.actuator.gain[0])
     a = float(motor.mass_matrix(motor.home)[0, 0]) / gain
-    traj = load_trajectory(setup.trajectory, 1)
-    zero = type(traj).create(1, 0.0, 0.25)
+    zero = DecayingSine.create(1, 0.0, 0.25)
     w = -gain / setup.period  # H = ... - w / gain jumps by +1/L
     r = simulate(motor, TDCAC(1, mbar=a, kp=setup.kp, kd=setup.kd, gamma=gamma), zero, duration,
                  period=setup.period, disturbance=lambda t: np.array([w if t >= 1.0 else 0.0]),
@@ -289,100 +148,98 @@ def impulse_response_closed_loop(gamma: float, setup: PaperSetup,
     return r.t, r.error[:, 0]
 
 
-def _report(d: dict, s: PaperSetup) -> str:
-    def fmt(x: Any) -> str:
-        return "unstable" if x is None else f"{x:.4f}"
+def compute_paper(setup: PaperSetup | None = None, *, workers: int = 2,
+                  stage: Callable[[str], None] | None = None) -> PaperResult:
+    """Calibrate, predict, sweep gamma (on ``workers`` processes), check stability and
+    compute the figures' data; ``stage(name)`` is called as each of the four stages starts.
+    Writes nothing."""
+    setup = setup or PaperSetup()
+    stage = stage or (lambda name: None)
+    ref = load_trajectory(setup.trajectory, 1)
+    if not isinstance(ref, DecayingSine):
+        raise TdcacError(f"the paper's reference is eq. 28, a decaying_sine trajectory; "
+                         f"{setup.trajectory!r} is a {type(ref).__name__}")
 
-    rows = "\n".join(f"| {p['gamma_rad_s']:g} | {fmt(p['max_error_mm'])} | {'yes' if p['stable'] else 'no'} |"
-                     for p in d["gamma_sweep"])
-    st = d["stability"]
-    eq20 = st["eq20_bound_V_s2_per_m"]
-    lit, per = d["gamma_literal"], d["gamma_per_sample"]
-    return f"""# tdcac_arm: the paper's linear-motor experiment, reproduced
+    stage("calibrating F_c")
+    fc, tdc_err, evals = calibrate_friction(setup)
 
-Generated by `tdcac-arm paper`. All numbers come from simulation of the bundled
-`linear_motor` robot (eq. 25 through the generic Robot + DC-motor actuator + exact
-friction + Pinocchio plant), sampled-data control at L = 1 ms with ZOH, 10 plant
-substeps per sample, a 1 um encoder.
+    stage("gamma sweep")
+    gammas = [setup.gamma_table1, setup.gamma_per_sample] + setup.sweep_gammas
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        points = list(pool.map(_sweep_point, [(setup, fc, g) for g in gammas]))
 
-## Gains as used (Table 1)
+    stage("figure runs")
+    tdc_run = _run(setup, fc, None)
+    ac_run = _run(setup, fc, setup.gamma_per_sample)
+    impulses = tuple((g, *impulse_response_closed_loop(g, setup)) for g in setup.impulse_gammas)
 
-| quantity | paper units | SI |
-|---|---|---|
-| M_bar | {s.mbar / MM:g} V s^2/mm | {s.mbar:g} V s^2/m |
-| K_D | 20 | 20 1/s |
-| K_P | 100 | 100 1/s^2 (critically damped, omega_n = 10 rad/s) |
-| L | 0.001 s | 1 ms |
-| gamma (Table 1) | 1.333 | see "gamma convention" |
-
-Reference, eq. 28: x_d = 10 mm (1 - exp(-w t)) sin(w t), with the paper's
-"omega_n = 0.25 Hz" read as a frequency: w = 2 pi 0.25 = {2 * np.pi * 0.25:.4f} rad/s, in
-both the envelope and the sine. Simulated for {s.duration:g} s (four velocity reversals).
-The true a = M R / K_T = {st['true_a_V_s2_per_m']:.4f} V s^2/m, so M_bar = {s.mbar / st['true_a_V_s2_per_m']:.3f} a.
-
-## Friction calibration
-
-The Coulomb level F_c is the only free parameter. It is found by a one-dimensional
-search (Illinois regula falsi on [0.5, 20] N, {d['calibration_evaluations']} simulations,
-to 0.1 %) so that TDC's max |error| equals Table 2's 0.60 mm:
-
-**F_c = {d['coulomb_friction_N']:.4f} N** (TDC max |error| {d['tdc_max_error_mm']:.4f} mm).
-
-## Table 2, by prediction
-
-| | TDC | TDCAC |
-|---|---|---|
-| paper (experiment) | 0.60 mm | 0.048 mm |
-| tdcac_arm (simulation, gamma = {d['gamma_rad_s']:g} rad/s) | {d['tdc_max_error_mm']:.3f} mm (calibrated) | {fmt(d['tdcac_max_error_mm'])} mm (predicted) |
-
-## The gamma convention
-
-Table 1 gives gamma = 1.333, while eq. 22 makes gamma the cut-off frequency (rad/s)
-of the high-pass filter from eps to eps_tilde.
-
-| reading | gamma, rad/s | TDCAC max |error|, mm | stable |
-|---|---|---|---|
-| literal | {lit['gamma_rad_s']:g} | {fmt(lit['max_error_mm'])} | {'yes' if lit['stable'] else 'no'} |
-| per sample (1.333 / L) | {per['gamma_rad_s']:g} | {fmt(per['max_error_mm'])} | {'yes' if per['stable'] else 'no'} |
-
-Sweep (same friction, same gains):
-
-| gamma, rad/s | max |error|, mm | stable |
-|---|---|---|
-{rows}
-
-Reading closest to Table 2's 0.048 mm: **{d['reading_that_reproduces_table2']}**.
-At gamma = 1.333 rad/s the compensator's cut-off is far below the error's spectrum and
-TDCAC is practically TDC; only the per-sample reading gives an improvement of the order
-the paper reports. The remaining gap between prediction and the 0.048 mm measurement is a
-discrepancy of this model (pure Coulomb friction, 1 um encoder, no amplifier dynamics);
-it is reported, not tuned away.
-
-## Stability for these gains
-
-- Hsia (TDC): ||1 - M_bar / a|| = {st['hsia_norm']:.4f} < 1: {'stable' if st['hsia_stable'] else 'NOT stable'}.
-- Eq. 20: alpha < (2 + L gamma) / ((1 + L gamma) rho), rho = 1/a: bound {eq20['gamma_0']:.3f} V s^2/m
-  at gamma = 0 and {list(eq20.values())[1]:.3f} V s^2/m at gamma = {d['gamma_rad_s']:g} rad/s; M_bar = {s.mbar} V s^2/m satisfies it.
-  Note: eq. 20 as printed multiplies by rho (an inverse inertia), which is dimensionally
-  inconsistent; dividing by rho gives back Hsia's alpha < 2 a at gamma = 0.
-
-## Figures
-
-- `fig10_tracking_error.png`: tracking error of TDC and TDCAC (mm), reversals dotted (Fig. 10).
-- `fig4_compensator_magnitude.png`: |G(j omega)| of eq. 22 for several gamma (Fig. 4).
-- `fig7_power_spectra.png`: spectra of eps and eps_tilde from the simulated TDCAC run (Fig. 7).
-- `fig8_error_dynamics.png`: error for Delta_H = delta(t - 1), gamma = 10, 50, 100, from
-  the implemented closed loop (Fig. 8).
-"""
+    stage("stability")
+    return PaperResult(
+        setup=setup, coulomb_friction_N=fc, tdc_max_error_mm=tdc_err * MM,
+        calibration_evaluations=evals, gamma_literal=points[0], gamma_per_sample=points[1],
+        gamma_sweep=tuple(points[2:]), stability=_stability(setup, setup.gamma_per_sample),
+        encoder_resolution_m=float(_motor(setup).encoder.resolution[0]),
+        reference_amplitude_m=float(ref.amplitude[0]),
+        reference_frequency_hz=float(ref.frequency_hz[0]),
+        reversals=len(tdc_run.reversal_times()[0]), tdc_run=tdc_run, tdcac_run=ac_run,
+        tde_errors=tde_errors(ac_run, setup), impulse_responses=impulses)
 
 
-def _write_calibrated_toml(fc: float) -> None:
-    import re
+def run_paper(out: str | Path = "paper_out", *, quiet: bool = False, workers: int = 2,
+              write_robot_toml: bool = False, setup: PaperSetup | None = None) -> PaperResult:
+    """Compute (:func:`compute_paper`), then write DIR/report.md, DIR/paper.json and the
+    figures (PNG); with ``write_robot_toml`` also the calibrated F_c into the bundled
+    robot file. Returns the result, ``figures`` naming the files written."""
+    from tqdm import tqdm
+
+    from .paper_report import render_report
+    from .viz.paper_figures import paper_figures
+    from .viz.plots import save_figure
+
+    out = ensure_dir(out)
+    bar = tqdm(total=6, desc="paper", disable=quiet, unit="stage")
+    started: list[str] = []
+
+    def stage(name: str) -> None:
+        if started:  # a stage is done when the next one starts
+            bar.update()
+        started.append(name)
+        bar.set_postfix_str(name)
+
+    result = compute_paper(setup, workers=workers, stage=stage)
+    stage("writing")
+    figs = paper_figures(result)
+    for name, fig in figs.items():
+        save_figure(fig, out / name)
+    result = replace(result, figures=tuple(figs))
+    atomic_write_text(out / "paper.json", json.dumps(result.to_dict(), indent=2))
+    atomic_write_text(out / "report.md", render_report(result))
+    if write_robot_toml:
+        stage("robot file")
+        write_calibrated_robot(result.coulomb_friction_N, setup=result.setup)
+    bar.update(bar.total - bar.n)
+    bar.close()
+    return result
+
+
+def write_calibrated_robot(coulomb: float, path: str | Path | None = None,
+                           setup: PaperSetup | None = None) -> Path:
+    """Set ``[friction] coulomb`` to ``coulomb`` (N, 4 decimals) in the robot file ``path``
+    (default: the bundled file of ``setup.robot``), atomically, keeping its comments and
+    layout; returns the path."""
+    import tomlkit
 
     from ._data import data_dir
 
-    path = data_dir("robots") / "linear_motor.toml"
-    text = path.read_text()
-    text = re.sub(r"^coulomb = [0-9.eE+-]+.*$", f"coulomb = {fc:.4f}          # N, calibrated by "
-                  "`tdcac-arm paper` (TDC max error = 0.60 mm)", text, flags=re.M)
-    atomic_write_text(path, text)
+    setup = setup or PaperSetup()
+    path = Path(path) if path is not None else data_dir("robots") / f"{setup.robot}.toml"
+    doc = tomlkit.parse(path.read_text(encoding="utf-8"))
+    if "friction" not in doc:
+        doc["friction"] = tomlkit.table()
+    doc["friction"]["coulomb"] = float(f"{coulomb:.4f}")
+    item = doc["friction"]["coulomb"]
+    # set the text but keep the existing comment's column
+    item.trivia.comment = (f"# N, calibrated by `tdcac-arm paper` (TDC max error = "
+                           f"{setup.table2_tdc_mm:#.2g} mm)")
+    item.trivia.comment_ws = item.trivia.comment_ws or "  "
+    return atomic_write_text(path, tomlkit.dumps(doc))

@@ -65,17 +65,23 @@ def run_outputs(sc: Scenario, out: str | Path, controllers: Iterable[str] | None
     return metrics
 
 
-def export_plots(results: dict[str, Result], out: Path, settle: float = 0.0) -> None:
-    from .viz.plots import plot_comparison, plot_result
+def export_plots(results: dict[str, Result], out: Path, settle: float = 0.0) -> list[Path]:
+    """Write the first result's tracking_error.png, command_torque.png and friction.png to
+    ``out``, and controllers_compared.png (max |error| after ``settle`` s) when there are
+    several results; returns the paths."""
+    from .viz.plots import plot_comparison, plot_result, save_figure
 
     first = next(iter(results))
-    plot_result(results[first], out)
+    paths = [save_figure(fig, Path(out) / f"{stem}.png")
+             for stem, fig in plot_result(results[first]).items()]
     if len(results) > 1:
-        plot_comparison(results, out, settle)
+        paths.append(save_figure(plot_comparison(results, settle), Path(out) / "controllers_compared.png"))
+    return paths
 
 
 def export_animation(robot: Any, result: Result, path: Path) -> Path:
-    from .viz.meshcat_export import export_animation_html
+    """Write the offline meshcat animation of ``result`` on ``robot`` to ``path`` (HTML)."""
+    from .viz.animation import export_animation_html
 
     return export_animation_html(robot, result, path)
 

@@ -1,17 +1,43 @@
-"""`tdcac-arm paper`: numbers within stated tolerances, figures, report tables (issue 4)."""
+"""`tdcac-arm paper`: numbers within stated tolerances, figures, report tables (issue 4);
+the frozen result, the report built from it alone, the calibrated robot file (issue 11)."""
 
+import dataclasses
 import json
+import shutil
 
 import pytest
 
+from tdcac_arm import paper
 from tdcac_arm.cli import main
+from tdcac_arm.paper_report import render_report
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
 
 
 @pytest.fixture(scope="module")
-def paper_out(tmp_path_factory):
+def paper_run(tmp_path_factory):
+    """(output dir, PaperResult) of one `tdcac-arm paper` run; the result is caught on its
+    way back to the CLI."""
     out = tmp_path_factory.mktemp("paper")
-    assert main(["paper", "--out", str(out), "--quiet"]) == 0
-    return out
+    caught = []
+    real = paper.run_paper
+
+    def spy(*args, **kwargs):
+        caught.append(real(*args, **kwargs))
+        return caught[-1]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(paper, "run_paper", spy)
+        assert main(["paper", "--out", str(out), "--quiet"]) == 0
+    return out, caught[0]
+
+
+@pytest.fixture(scope="module")
+def paper_out(paper_run):
+    return paper_run[0]
 
 
 def test_paper_json_numbers(paper_out):
@@ -55,3 +81,54 @@ def test_report_renders_tables(paper_out):
     assert "## Table 2, by prediction" in text and "| paper (experiment) | 0.60 mm | 0.048 mm |" in text
     assert text.count("\n| ") >= 20  # gains, table 2, gamma readings, sweep rows
     assert "F_c =" in text and "Hsia" in text and "Eq. 20" in text
+
+
+def test_result_is_frozen_and_is_paper_json(paper_run):
+    out, r = paper_run
+    assert isinstance(r, paper.PaperResult)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.coulomb_friction_N = 1.0
+    assert json.loads(json.dumps(r.to_dict())) == json.loads((out / "paper.json").read_text())
+    assert r.figures == ("fig10_tracking_error.png", "fig4_compensator_magnitude.png",
+                         "fig7_power_spectra.png", "fig8_error_dynamics.png")
+    assert render_report(r) == (out / "report.md").read_text()
+
+
+def test_report_follows_the_setup(paper_run):
+    """Gains, substeps, the encoder, the search bracket and Table 2 come from the result."""
+    r = paper_run[1]
+    s = dataclasses.replace(r.setup, kd=30.0, kp=225.0, period=2e-3, substeps=20,
+                            bracket=(1.0, 10.0), tol=2e-3, table2_tdc_mm=0.70,
+                            table2_tdcac_mm=0.05, impulse_gammas=(5.0, 25.0))
+    text = render_report(dataclasses.replace(r, setup=s, encoder_resolution_m=5e-6))
+    for piece in ("L = 2 ms with ZOH, 20 plant\nsubsteps per sample, a 5 um encoder",
+                  "| K_D | 30 | 30 1/s |",
+                  "| K_P | 225 | 225 1/s^2 (critically damped, omega_n = 15 rad/s) |",
+                  "| L | 0.002 s | 2 ms |", "[1, 10] N", "to 0.2 %", "Table 2's 0.70 mm",
+                  "| paper (experiment) | 0.70 mm | 0.050 mm |", "gamma = 5, 25, from"):
+        assert piece in text, piece
+    assert "0.048" not in text and "0.60 mm" not in text
+
+
+def test_write_calibrated_robot_keeps_comments(tmp_path):
+    from tdcac_arm._data import data_dir
+
+    src = data_dir("robots") / "linear_motor.toml"
+    before = src.read_text()
+    copy = tmp_path / "linear_motor.toml"
+    shutil.copy(src, copy)
+    assert paper.write_calibrated_robot(2.71234567, path=copy) == copy
+    after = copy.read_text()
+    with copy.open("rb") as fh:
+        data = tomllib.load(fh)
+    assert data["friction"]["coulomb"] == 2.7123
+    with src.open("rb") as fh:
+        original = tomllib.load(fh)
+    original["friction"]["coulomb"] = 2.7123
+    assert data == original  # nothing else changed
+    changed = [(a, b) for a, b in zip(before.splitlines(), after.splitlines()) if a != b]
+    assert len(before.splitlines()) == len(after.splitlines()) and len(changed) == 1
+    assert changed[0][1].startswith("coulomb = 2.7123 ")
+    assert changed[0][1].endswith("# N, calibrated by `tdcac-arm paper` (TDC max error = 0.60 mm)")
+    assert src.read_text() == before  # the bundled file is untouched
+    assert not [p for p in tmp_path.iterdir() if p.name != copy.name]  # no temp file left

@@ -1,18 +1,32 @@
-"""Visual outputs: matplotlib plots (:mod:`.plots`) and meshcat 3-D views (:mod:`.meshcat_export`).
+"""Visual outputs: matplotlib plots of results (:mod:`.plots`), the paper's figures
+(:mod:`.paper_figures`) and meshcat 3-D views (:mod:`.animation` static HTML,
+:mod:`.live` live viewer).
 
 Submodules are imported lazily so that plotting does not load meshcat and vice versa.
+Plot functions return figures and never switch matplotlib's backend; writing PNGs is
+:func:`save_figure`'s job, called by the runners.
 """
 
 from __future__ import annotations
 
+from importlib import import_module
 from typing import Any
 
-__all__ = ["export_animation_html", "serve_live"]
+_LAZY = {
+    "export_animation_html": "animation",
+    "serve_live": "live",
+    "plot_tracking_error": "plots",
+    "plot_command_torque": "plots",
+    "plot_friction": "plots",
+    "plot_result": "plots",
+    "plot_comparison": "plots",
+    "save_figure": "plots",
+}
+
+__all__ = list(_LAZY)
 
 
 def __getattr__(name: str) -> Any:
-    if name in __all__:
-        from . import meshcat_export
-
-        return getattr(meshcat_export, name)
+    if name in _LAZY:
+        return getattr(import_module(f".{_LAZY[name]}", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,3 +1,5 @@
+"""``python -m tdcac_arm``: the same command line as ``tdcac-arm``."""
+
 import sys
 
 from .cli import main

@@ -99,6 +99,7 @@ class Actuator:
 
     @property
     def n(self) -> int:
+        """Number of joints driven."""
         return int(self.gain.shape[0])
 
     def saturate(self, u: np.ndarray) -> np.ndarray:

@@ -24,6 +24,7 @@ def _progress_bar(quiet: bool, desc: str, total: float = 1.0):
 
 
 def cmd_list(args: argparse.Namespace) -> int:
+    """`list robots|scenarios|controllers|trajectories`: names, as text or JSON."""
     from ._data import bundled_names
     from .controllers import CONTROLLERS
     from .robot_loading import bundled_robot_names, example_robot_data_names
@@ -67,6 +68,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    """`run SCENARIO`: simulate its controllers and write results, metrics, plots, animation."""
     from .runner import run_outputs
     from .scenario import load_scenario
 
@@ -98,6 +100,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    """`compare SCENARIO`: max |e| per joint (rad or m) per controller, without files."""
     from .runner import compare
     from .scenario import load_scenario
 
@@ -117,6 +120,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """`sweep SCENARIO --param KEY=V1,V2`: the cartesian product of parameter values."""
     from .io import atomic_write_text, ensure_dir
     from .runner import parse_param, sweep
 
@@ -146,6 +150,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
+    """`tune ROBOT`: suggested M_bar, the Hsia margin and the eq. 20 bound per joint."""
     from .robot import Robot
     from .tuning import eq20_bound, suggest_mbar
 
@@ -167,6 +172,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    """`view RESULT.npz`: re-export plots and the animation of a saved result."""
     from .io import ensure_dir
     from .result import Result
     from .robot import Robot
@@ -186,6 +192,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
     p = argparse.ArgumentParser(prog="tdcac-arm", description="TDC / TDCAC for robot arms with "
                                 "exact dry friction, on Pinocchio.")
     p.add_argument("--version", action="version", version=f"tdcac-arm {__version__}")
@@ -255,6 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0 ok, 2 user error, 130 interrupted)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -86,6 +86,7 @@ class Friction:
 
     @property
     def n(self) -> int:
+        """Number of joints."""
         return int(self.coulomb.shape[0])
 
     @property
@@ -133,6 +134,7 @@ class Friction:
         return call_with_keywords("friction", Friction.create, self.n, fields)
 
     def to_dict(self) -> dict[str, list[float]]:
+        """Per-joint parameters as lists (N*m or N; N*m*s/rad or N*s/m; m/s or rad/s)."""
         return {k: getattr(self, k).tolist() for k in (
             "coulomb", "coulomb_negative", "static", "stribeck_velocity", "stribeck_exponent",
             "viscous")}
@@ -168,6 +170,9 @@ class LuGre:
     @classmethod
     def create(cls, n: int, *, sigma0: Any, sigma1: Any, sigma2: Any = 0.0, coulomb: Any,
                static: Any = None, stribeck_velocity: Any = 0.01) -> "LuGre":
+        """Validated per-joint parameters (scalars broadcast): sigma0 in N*m/rad (or N/m),
+        sigma1 in N*m*s/rad, sigma2 viscous in N*m*s/rad, coulomb/static in N*m (or N),
+        stribeck_velocity in rad/s (or m/s); bristles start relaxed (z = 0)."""
         fc = per_joint("lugre.coulomb", coulomb, n, min_value=0.0, strict=True)
         fs = fc if static is None else per_joint("lugre.static", static, n, min_value=0.0)
         if (fs < fc).any():
@@ -180,6 +185,7 @@ class LuGre:
                    np.zeros(n))
 
     def reset(self) -> None:
+        """Relax every bristle (z = 0)."""
         self.z = np.zeros_like(self.z)
 
     def step(self, v: np.ndarray, dt: float) -> np.ndarray:

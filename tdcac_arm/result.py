@@ -79,10 +79,12 @@ class Result:
 
     @property
     def H_hat(self) -> np.ndarray | None:
+        """TDE estimate H_hat per sample (command units), for TDE controllers."""
         return self.signals.get("H_hat")
 
     @property
     def eps_hat(self) -> np.ndarray | None:
+        """TDCAC's adaptive compensator eps_hat per sample (rad/s^2 or m/s^2)."""
         return self.signals.get("eps_hat")
 
     def reversal_times(self) -> list[np.ndarray]:

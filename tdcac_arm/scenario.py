@@ -50,6 +50,7 @@ _MBAR_CACHE: dict[tuple[str, float], np.ndarray] = {}
 
 
 def bundled_scenarios() -> list[str]:
+    """Names of the scenario files in scenarios/."""
     return bundled_names("scenarios")
 
 
@@ -74,6 +75,7 @@ class Scenario:
 
     @property
     def controller_names(self) -> list[str]:
+        """Keys of the scenario's [controllers] tables, in file order."""
         return list(self.controller_specs)
 
     def auto_mbar(self) -> np.ndarray:

@@ -49,6 +49,8 @@ class Encoder:
     @classmethod
     def create(cls, n: int, resolution: Any = 0.0, noise_std: Any = 0.0,
                delay: Any = 0) -> "Encoder":
+        """Validated encoder: resolution and noise_std per joint (rad or m, scalars
+        broadcast), delay in whole controller samples."""
         if isinstance(delay, bool) or not isinstance(delay, (int, float, np.integer)) \
                 or not float(delay).is_integer() or delay < 0:
             raise ConfigError("sensor.delay", delay, "an integer number of samples >= 0")
@@ -57,6 +59,8 @@ class Encoder:
 
     @classmethod
     def from_dict(cls, n: int, spec: dict) -> "Encoder":
+        """From a robot file's [sensor] table: resolution (rad or m) or counts_per_rev,
+        noise_std, delay; unknown keys are a ConfigError."""
         allowed = {"resolution", "counts_per_rev", "noise_std", "delay"}
         unknown = sorted(set(spec) - allowed)
         if unknown:
@@ -100,6 +104,7 @@ class Encoder:
         return np.array(y, float)
 
     def to_dict(self) -> dict:
+        """Plain data for metadata."""
         return {"resolution": self.resolution.tolist(), "noise_std": self.noise_std.tolist(),
                 "delay": self.delay}
 

@@ -19,15 +19,21 @@ __all__ = ["Trajectory", "DecayingSine", "Quintic", "load_trajectory", "trajecto
 
 
 class Trajectory(Protocol):
-    """Anything with ``n`` and ``sample(t) -> (q_d, qdot_d, qddot_d)`` (rad or m, per s, per s^2)."""
+    """Anything with ``n``, ``sample(t) -> (q_d, qdot_d, qddot_d)`` (rad or m, per s, per s^2)
+    and ``to_dict()`` (its plain-data description, stored in result metadata)."""
 
-    n: int
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        ...
 
     def sample(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Reference at time t (s); with an array of shape (N, 1), arrays of shape (N, n)."""
         ...
 
-    def to_dict(self) -> dict: ...
+    def to_dict(self) -> dict:
+        """Plain-data description (JSON-serialisable), with a ``type`` key."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -49,15 +55,18 @@ class DecayingSine:
 
     @classmethod
     def create(cls, n: int, amplitude: Any, frequency_hz: Any, offset: Any = 0.0) -> "DecayingSine":
+        """Validated eq. 28 for ``n`` joints (scalars broadcast); f > 0 in Hz."""
         return cls(per_joint("trajectory.amplitude", amplitude, n),
                    per_joint("trajectory.frequency_hz", frequency_hz, n, min_value=0.0, strict=True),
                    per_joint("trajectory.offset", offset, n))
 
     @property
     def n(self) -> int:
+        """Number of joints."""
         return int(self.amplitude.shape[0])
 
     def sample(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reference at time t (s); see :class:`Trajectory`."""
         w = 2 * np.pi * self.frequency_hz
         e, s, c = np.exp(-w * t), np.sin(w * t), np.cos(w * t)
         a = self.amplitude
@@ -72,6 +81,7 @@ class DecayingSine:
         return self.offset - r, self.offset + r
 
     def to_dict(self) -> dict:
+        """Plain data, as in a trajectory file."""
         return {"type": "decaying_sine", "amplitude": self.amplitude.tolist(),
                 "frequency_hz": self.frequency_hz.tolist(), "offset": self.offset.tolist()}
 
@@ -87,14 +97,17 @@ class Quintic:
 
     @classmethod
     def create(cls, n: int, start: Any, goal: Any, duration: Any) -> "Quintic":
+        """Validated quintic for ``n`` joints: start and goal in rad or m, duration > 0 in s."""
         return cls(per_joint("trajectory.start", start, n), per_joint("trajectory.goal", goal, n),
                    positive_float("trajectory.duration", duration))
 
     @property
     def n(self) -> int:
+        """Number of joints."""
         return int(self.start.shape[0])
 
     def sample(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reference at time t (s); see :class:`Trajectory`."""
         T = self.duration
         s = np.clip(np.asarray(t, float) / T, 0.0, 1.0)
         inside = (s > 0) & (s < 1)
@@ -105,9 +118,11 @@ class Quintic:
         return self.start + d * p, d * dp, d * ddp
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Range reached over all time, rad or m."""
         return np.minimum(self.start, self.goal), np.maximum(self.start, self.goal)
 
     def to_dict(self) -> dict:
+        """Plain data, as in a trajectory file."""
         return {"type": "quintic", "start": self.start.tolist(), "goal": self.goal.tolist(),
                 "duration": self.duration}
 

@@ -40,9 +40,11 @@ class HsiaMargin:
 
     @property
     def stable(self) -> bool:
+        """Hsia's sufficient condition ||I - M^-1 M_bar|| < 1 holds everywhere sampled."""
         return self.norm < 1.0
 
     def to_dict(self) -> dict:
+        """Plain data, with ``stable``."""
         return {**self.__dict__, "stable": self.stable}
 
 

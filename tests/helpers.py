@@ -1,8 +1,9 @@
 """Plain helpers and constants shared by the test modules (``from helpers import ...``).
 
-pytest's default ``prepend`` import mode puts this folder (tests/ has no __init__.py) on
-sys.path before it imports a test module, so a plain import works from the repo root
-(``pytest -q``) and from tests/. Fixtures live in conftest.py; nothing here is one.
+pyproject.toml's ``[tool.pytest.ini_options] pythonpath = ["tests"]`` puts this folder on
+sys.path, so a plain import works in every import mode (prepend, append, importlib), from
+the repo root (``pytest -q``) and from tests/. Fixtures live in conftest.py; nothing here
+is one.
 """
 
 from tdcac_arm import Actuator, Robot
@@ -10,6 +11,9 @@ from tdcac_arm import Actuator, Robot
 # The paper's 1-DOF linear motor (robots/linear_motor.toml, eq. 25).
 A_TRUE = 3.0 * 15.2 / 16.0  # M R / K_T: the inertia the voltage command sees, V s^2 / m
 PAPER = dict(kp=100.0, kd=20.0)  # Table 1's TDC / TDCAC gains
+# A short scenario on the bundled motor (scenario_from_dict input; tests add keys to it).
+MOTOR_SCENARIO = {"robot": "linear_motor", "trajectory": "paper_decaying_sine", "duration": 0.1,
+                  "controllers": {"tdc": {"mbar": 0.3}}}
 
 
 def force_driven_motor(coulomb: float = 10.0, static: float | None = None, viscous: float = 0.0,

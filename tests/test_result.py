@@ -7,6 +7,7 @@ import pytest
 from tdcac_arm import DivergenceError, FormatError
 from tdcac_arm.controllers import TDCAC
 from tdcac_arm.result import FORMAT_VERSION, Result, summary_row
+from tdcac_arm.scenario import load_scenario
 from tdcac_arm.simulation import simulate
 from tdcac_arm.trajectory import load_trajectory
 
@@ -127,3 +128,18 @@ def test_result_roundtrip_and_metrics(tmp_path, motor):
     assert m.max_abs_error[0] == pytest.approx(np.abs(r.error).max())
     assert len(r.reversal_times()[0]) >= 1
     assert m.reversal_max_error[0] <= m.max_abs_error[0]
+
+
+def test_same_seed_gives_bit_identical_result_file(tmp_path):
+    import hashlib
+
+    sc = load_scenario("paper_linear_motor", {"duration": 0.5, "sensor": {"noise_std": 1e-6}})
+    digests = []
+    for i in range(2):
+        p = sc.run("tdcac").save(tmp_path / f"r{i}.npz")
+        digests.append(hashlib.sha256(p.read_bytes()).hexdigest())
+    assert digests[0] == digests[1]
+    other = load_scenario("paper_linear_motor", {"duration": 0.5, "seed": 1,
+                                                 "sensor": {"noise_std": 1e-6}})
+    p = other.run("tdcac").save(tmp_path / "r2.npz")
+    assert hashlib.sha256(p.read_bytes()).hexdigest() != digests[0]

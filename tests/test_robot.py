@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tdcac_arm import ConfigError, FormatError, Robot, UnknownNameError
+from tdcac_arm import Actuator, ConfigError, FormatError, Robot, UnknownNameError
 from tdcac_arm._data import data_dir
 from tdcac_arm.io import load_toml
 from tdcac_arm.robot import JOINT_KINDS, joint_kind
@@ -131,3 +131,8 @@ def test_locked_joints_reduce_model_and_visuals():
     assert panda.n == 7 and panda.home.shape == (7,) and not panda.home.flags.writeable
     assert geom.ngeoms > 0
     assert max(g.parentJoint for g in geom.geometryObjects) < panda.model.njoints
+
+
+def test_torque_unit_survives_override():
+    r = Robot.load("linear_motor").with_params(actuator=Actuator.torque(1, 50.0, unit="N"))
+    assert r.with_params(actuator={"limit": 20.0}).actuator.unit == "N"

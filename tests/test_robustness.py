@@ -17,8 +17,7 @@ from tdcac_arm.simulation import SimOptions, simulate
 from tdcac_arm.trajectory import DecayingSine, load_trajectory, trajectory_from_dict
 from tdcac_arm.tuning import suggest_mbar
 
-MOTOR_SCENARIO = {"robot": "linear_motor", "trajectory": "paper_decaying_sine", "duration": 0.1,
-                  "controllers": {"tdc": {"mbar": 0.3}}}
+from helpers import MOTOR_SCENARIO
 
 
 def scen(**changes):
@@ -167,64 +166,3 @@ def test_robustness_doc_lists_every_case():
     missing = [c for c in CASES if f"`{c}`" not in doc]
     assert not missing
     assert len(CASES) >= 30
-
-
-def test_same_seed_gives_bit_identical_result_file(tmp_path):
-    import hashlib
-
-    sc = load_scenario("paper_linear_motor", {"duration": 0.5, "sensor": {"noise_std": 1e-6}})
-    digests = []
-    for i in range(2):
-        p = sc.run("tdcac").save(tmp_path / f"r{i}.npz")
-        digests.append(hashlib.sha256(p.read_bytes()).hexdigest())
-    assert digests[0] == digests[1]
-    other = load_scenario("paper_linear_motor", {"duration": 0.5, "seed": 1,
-                                                 "sensor": {"noise_std": 1e-6}})
-    p = other.run("tdcac").save(tmp_path / "r2.npz")
-    assert hashlib.sha256(p.read_bytes()).hexdigest() != digests[0]
-
-
-def test_interrupted_write_keeps_the_good_file(tmp_path):
-    from tdcac_arm.io import atomic_write
-
-    target = tmp_path / "metrics.json"
-    target.write_text("good")
-
-    def crash(tmp):
-        tmp.write_text("half")
-        raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        atomic_write(target, crash)
-    assert target.read_text() == "good"
-    assert [p.name for p in tmp_path.iterdir()] == ["metrics.json"]
-
-
-def test_divergence_is_typed_and_reported_in_compare():
-    from tdcac_arm import DivergenceError
-    from tdcac_arm.runner import compare
-
-    sc = load_scenario("paper_linear_motor", {"duration": 1.0, "error_bound": 1e-4,
-                                              "robot": {"name": "linear_motor",
-                                                        "friction": {"coulomb": 20.0}}})
-    with pytest.raises(DivergenceError) as info:
-        sc.run("tdc", on_divergence="raise")
-    assert info.value.joint == "slider" and info.value.t > 0 and info.value.last_good_q is not None
-    d = compare(sc, ["tdc", "tdcac"])
-    assert d["controllers"]["tdc"]["diverged"] is True
-
-
-
-def test_estimator_low_pass_is_settable():
-    sc = scenario_from_dict({**MOTOR_SCENARIO, "duration": 1.0, "velocity_cutoff": 300.0})
-    assert sc.options.velocity_cutoff == 300.0
-    raw = scenario_from_dict({**MOTOR_SCENARIO, "duration": 1.0})
-    a = sc.run("tdc").applied_command
-    b = raw.run("tdc").applied_command
-    tv = lambda x: np.abs(np.diff(x, axis=0)).sum()  # noqa: E731
-    assert tv(a) < tv(b)  # filtering the velocity estimate smooths the command
-
-
-def test_torque_unit_survives_override():
-    r = Robot.load("linear_motor").with_params(actuator=Actuator.torque(1, 50.0, unit="N"))
-    assert r.with_params(actuator={"limit": 20.0}).actuator.unit == "N"

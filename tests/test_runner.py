@@ -1,0 +1,170 @@
+"""tdcac_arm.runner: run_outputs writes the documented files with the metrics of the saved
+results, metrics.csv is metrics.json row by row, compare reports divergence, and parse_param
+parses ``KEY=V1,V2`` lists."""
+
+import csv
+import io
+import json
+
+import pytest
+
+from tdcac_arm import ConfigError
+from tdcac_arm.result import Result
+from tdcac_arm.runner import metrics_csv, parse_param, run_outputs
+from tdcac_arm.scenario import load_scenario
+
+SHORT = """name = "short_motor"
+robot = "linear_motor"
+trajectory = "paper_decaying_sine"
+duration = 0.3
+settle = 0.1
+[controllers.tdc]
+mbar = 0.3
+kp = 100.0
+kd = 20.0
+[controllers.tdcac]
+mbar = 0.3
+kp = 100.0
+kd = 20.0
+gamma = 1333.0
+"""
+CSV_COLUMNS = ["max_abs_error", "rms_error", "reversal_max_error", "effort_rms",
+               "command_total_variation"]
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("runner")
+    spec = d / "short.toml"
+    spec.write_text(SHORT)
+    sc = load_scenario(spec)
+    out = d / "out" / "nested"  # created by run_outputs
+    metrics = run_outputs(sc, out, plots=False, animation=False)
+    return sc, out, metrics
+
+
+def test_run_outputs_writes_the_documented_files(short_run):
+    _, out, metrics = short_run
+    assert sorted(p.name for p in out.iterdir()) == [
+        "metrics.csv", "metrics.json", "result.npz", "result_tdcac.npz"]  # no plots, no html
+    assert list(metrics) == ["tdc", "tdcac"]
+
+
+def test_result_files_hold_the_first_and_the_other_controllers(short_run):
+    sc, out, _ = short_run
+    first, other = Result.load(out / "result.npz"), Result.load(out / "result_tdcac.npz")
+    assert first.metadata["controller_key"] == "tdc" and other.metadata["controller_key"] == "tdcac"
+    assert first.metadata["scenario"] == "short_motor" and first.metadata["duration"] == 0.3
+    assert len(first.t) == 300 and first.diverged is None
+    assert first.metadata["controller"]["name"] == "tdc" and "gamma" not in first.metadata["controller"]
+    assert other.metadata["controller"]["gamma"] == [1333.0]
+
+
+def test_metrics_json_is_the_metrics_of_the_saved_results(short_run):
+    sc, out, metrics = short_run
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["scenario"] == "short_motor" and doc["controllers"] == metrics
+    for name, file in (("tdc", "result.npz"), ("tdcac", "result_tdcac.npz")):
+        expected = Result.load(out / file).metrics(settle=sc.settle, window=sc.window).to_dict()
+        assert doc["controllers"][name] == expected
+        assert doc["controllers"][name]["settle"] == 0.1 and doc["controllers"][name]["joints"] == [
+            "slider"]
+    # the calibrated Coulomb friction: the compensator helps even in 0.3 s
+    assert doc["controllers"]["tdcac"]["max_abs_error"][0] < doc["controllers"]["tdc"]["max_abs_error"][0]
+
+
+def test_metrics_csv_has_the_values_of_metrics_json(short_run):
+    _, out, _ = short_run
+    doc = json.loads((out / "metrics.json").read_text())["controllers"]
+    with (out / "metrics.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == ["controller", "joint", *CSV_COLUMNS, "diverged"]
+    assert [(r["controller"], r["joint"]) for r in rows] == [("tdc", "slider"), ("tdcac", "slider")]
+    for r in rows:
+        m = doc[r["controller"]]
+        for c in CSV_COLUMNS:
+            assert float(r[c]) == m[c][0], c  # repr(float) round-trips exactly
+        assert r["diverged"] == str(m["diverged"])
+
+
+def test_metrics_csv_has_one_row_per_controller_and_joint():
+    def m(base, diverged=False):
+        return {"joints": ["j1", "j2"], **{c: [base + i, base + i + 0.5] for i, c in
+                                          enumerate(CSV_COLUMNS)}, "diverged": diverged}
+
+    text = metrics_csv({"a": m(1.0), "b": m(10.0, diverged=True)})
+    rows = list(csv.reader(io.StringIO(text)))
+    assert rows[0] == ["controller", "joint", *CSV_COLUMNS, "diverged"]
+    assert rows[1:] == [
+        ["a", "j1", "1.0", "2.0", "3.0", "4.0", "5.0", "False"],
+        ["a", "j2", "1.5", "2.5", "3.5", "4.5", "5.5", "False"],
+        ["b", "j1", "10.0", "11.0", "12.0", "13.0", "14.0", "True"],
+        ["b", "j2", "10.5", "11.5", "12.5", "13.5", "14.5", "True"]]
+    odd = metrics_csv({"c": {**m(0.0), "max_abs_error": [0.1 + 0.2, 1 / 3]}})
+    assert [float(r[2]) for r in list(csv.reader(io.StringIO(odd)))[1:]] == [0.1 + 0.2, 1 / 3]
+
+
+def test_run_outputs_with_a_chosen_controller_writes_it_as_result_npz(tmp_path):
+    spec = tmp_path / "short.toml"
+    spec.write_text(SHORT.replace("duration = 0.3", "duration = 0.05"))
+    metrics = run_outputs(load_scenario(spec), tmp_path / "o", ["tdcac"], plots=False,
+                          animation=False)
+    assert list(metrics) == ["tdcac"]
+    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [
+        "metrics.csv", "metrics.json", "result.npz"]
+    assert Result.load(tmp_path / "o" / "result.npz").metadata["controller_key"] == "tdcac"
+
+
+def test_divergence_is_typed_and_reported_in_compare():
+    from tdcac_arm import DivergenceError
+    from tdcac_arm.runner import compare
+
+    sc = load_scenario("paper_linear_motor", {"duration": 1.0, "error_bound": 1e-4,
+                                              "robot": {"name": "linear_motor",
+                                                        "friction": {"coulomb": 20.0}}})
+    with pytest.raises(DivergenceError) as info:
+        sc.run("tdc", on_divergence="raise")
+    assert info.value.joint == "slider" and info.value.t > 0 and info.value.last_good_q is not None
+    d = compare(sc, ["tdc", "tdcac"])
+    assert d["controllers"]["tdc"]["diverged"] is True
+
+
+def test_compare_is_the_summary_of_each_run(short_run):
+    from tdcac_arm.runner import compare
+
+    sc, _, metrics = short_run
+    d = compare(sc, ["tdcac"])
+    assert d["scenario"] == "short_motor" and d["joints"] == ["slider"]
+    row = d["controllers"]["tdcac"]
+    assert set(row) == {"max_abs_error", "rms_error", "reversal_max_error", "diverged"}
+    for k in ("max_abs_error", "rms_error", "reversal_max_error"):
+        assert row[k] == metrics["tdcac"][k]
+    assert row["diverged"] is False
+
+
+# -------------------------------------------------------------------------- parse_param
+@pytest.mark.parametrize("text, key, values", [
+    ("controllers.tdcac.gamma=10,100", "controllers.tdcac.gamma", [10, 100]),
+    ("controllers.tdc.kp=1.5,2e3,-0.25", "controllers.tdc.kp", [1.5, 2000.0, -0.25]),
+    ("seed=+3,-4,0", "seed", [3, -4, 0]),
+    ("robot.name=linear_motor,ur5", "robot.name", ["linear_motor", "ur5"]),
+    ("  duration = 1 , 2.5 , x ", "duration", [1, 2.5, "x"]),
+    ("trajectory=paper_decaying_sine", "trajectory", ["paper_decaying_sine"])])
+def test_parse_param_parses_ints_floats_and_strings(text, key, values):
+    k, v = parse_param(text)
+    assert k == key and v == values
+    assert [type(x) for x in v] == [type(x) for x in values]  # 10 stays an int, 1.5 a float
+
+
+@pytest.mark.parametrize("text", ["controllers.tdc.kp=1,,2", "controllers.tdc.kp=",
+                                  "controllers.tdc.kp=1, "])
+def test_parse_param_rejects_an_empty_value(text):
+    with pytest.raises(ConfigError, match="empty value") as info:
+        parse_param(text)
+    assert info.value.field == "--param controllers.tdc.kp"
+
+
+def test_parse_param_needs_an_equals_sign():
+    with pytest.raises(ConfigError, match="KEY=V1,V2") as info:
+        parse_param("controllers.tdc.kp")
+    assert info.value.field == "--param" and info.value.value == "controllers.tdc.kp"

@@ -1,6 +1,9 @@
 """tdcac_arm speed, measured side by side with MuJoCo in one run (medians over repeats).
 
-    python benchmarks/run.py [--json] [--repeats 5]
+    python benchmarks/run.py [--json] [--repeats 5] [--smoke]
+
+(``--smoke``: tiny sizes, seconds in all; a check that the benchmark still runs, not a
+measurement -- tests/test_benchmarks.py runs it.)
 
 Measures
 1. UR5 plant steps/s with exact friction vs MuJoCo's Python-loop `mj_step` on the same
@@ -36,8 +39,8 @@ from tdcac_arm.scenario import load_scenario  # noqa: E402
 N_SWEEP, SWEEP_DURATION = 256, 0.2
 
 
-def realtime_factor(repeats: int) -> dict:
-    sc = load_scenario("ur5_reversals")
+def realtime_factor(repeats: int, duration: float | None = None) -> dict:
+    sc = load_scenario("ur5_reversals", None if duration is None else {"duration": duration})
     sc.run("tdcac")  # warm caches and compiled kernels
     walls = []
     for _ in range(repeats):
@@ -49,21 +52,21 @@ def realtime_factor(repeats: int) -> dict:
             "ur5_scenario_walls_s": walls}
 
 
-def our_sweep(repeats: int, executor: str = "batch") -> float:
-    gammas = [float(g) for g in np.geomspace(10.0, 1000.0, N_SWEEP)]
+def our_sweep(repeats: int, executor: str = "batch", runs: int = N_SWEEP) -> float:
+    gammas = [float(g) for g in np.geomspace(10.0, 1000.0, runs)]
     params = {"controllers.tdcac.gamma": gammas}
     scenario = str(Path(__file__).resolve().parent / "ur5_sweep_short.toml")
-    steps = N_SWEEP * int(round(SWEEP_DURATION / 1e-3)) * 10
+    steps = runs * int(round(SWEEP_DURATION / 1e-3)) * 10
     rates = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         d = sweep(scenario, params, "tdcac", executor=executor, workers=2)
         rates.append(steps / (time.perf_counter() - t0))
-        assert len(d["runs"]) == N_SWEEP and not any(r.get("error") for r in d["runs"])
+        assert len(d["runs"]) == runs and not any(r.get("error") for r in d["runs"])
     return statistics.median(rates)
 
 
-def mujoco_rollout_rate(repeats: int) -> float | None:
+def mujoco_rollout_rate(repeats: int, runs: int = N_SWEEP) -> float | None:
     try:
         import mujoco
         from mujoco import rollout
@@ -75,8 +78,8 @@ def mujoco_rollout_rate(repeats: int) -> float | None:
     rng = np.random.default_rng(0)
     d = datas[0]
     nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    x0 = np.empty((N_SWEEP, nstate))
-    for i in range(N_SWEEP):
+    x0 = np.empty((runs, nstate))
+    for i in range(runs):
         mujoco.mj_resetData(m, d)
         d.qvel[:] = rng.uniform(-1, 1, m.nv)
         mujoco.mj_getState(m, d, x0[i], mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -85,7 +88,7 @@ def mujoco_rollout_rate(repeats: int) -> float | None:
     for _ in range(repeats):
         t0 = time.perf_counter()
         rollout.rollout(m, datas, x0, nstep=nstep)
-        rates.append(N_SWEEP * nstep / (time.perf_counter() - t0))
+        rates.append(runs * nstep / (time.perf_counter() - t0))
     return statistics.median(rates)
 
 
@@ -93,8 +96,11 @@ def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--json", action="store_true")
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--smoke", action="store_true", help="tiny sizes: checks it runs, measures nothing")
     a = p.parse_args(argv)
-    plant = plant_speed.benchmark(repeats=a.repeats)
+    runs = 4 if a.smoke else N_SWEEP
+    plant = (plant_speed.benchmark(seconds=0.05, repeats=1, block=200) if a.smoke
+             else plant_speed.benchmark(repeats=a.repeats))
     out = {
         "ur5_steps_per_s": plant["ur5_steps_per_s"],
         "mujoco_steps_per_s": plant["mujoco_steps_per_s"],
@@ -102,10 +108,10 @@ def main(argv: list[str] | None = None) -> dict:
         "ur5_hold_ratio_vs_mujoco": plant["ur5_hold_ratio_vs_mujoco"],
         "linear_motor_steps_per_s": plant["linear_motor_steps_per_s"],
     }
-    out.update(realtime_factor(max(3, a.repeats // 2)))
-    ours = our_sweep(max(1, a.repeats // 2), "batch")
-    per_run = our_sweep(1, "process")
-    theirs = mujoco_rollout_rate(a.repeats)
+    out.update(realtime_factor(1, 0.05) if a.smoke else realtime_factor(max(3, a.repeats // 2)))
+    ours = our_sweep(1 if a.smoke else max(1, a.repeats // 2), "batch", runs)
+    per_run = our_sweep(1, "process", runs)
+    theirs = mujoco_rollout_rate(1 if a.smoke else a.repeats, runs)
     out.update({"sweep_env_steps_per_s": ours, "sweep_process_executor_env_steps_per_s": per_run,
                 "mujoco_rollout_env_steps_per_s": theirs,
                 "sweep_ratio_vs_mujoco_rollout": None if theirs is None else ours / theirs})

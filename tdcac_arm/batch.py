@@ -19,7 +19,8 @@ from typing import Any, Sequence
 import numpy as np
 import pinocchio as pin
 
-from ._kernels import batch_begin, batch_end, batch_lcp
+from ._kernels import (WORK_FRICTION, WORK_SUM_FRICTION, WORK_SUM_V, WORK_TAU_TRY, batch_begin,
+                       batch_end, batch_lcp)
 from .controllers.base import Controller
 from .errors import ConfigError, DivergenceError, TdcacError
 from .plant import Plant
@@ -33,7 +34,11 @@ __all__ = ["BatchPlant", "stack_controllers", "simulate_batch"]
 
 
 class BatchPlant:
-    """``batch`` copies of :class:`Plant` (same robot, dt and friction), rows = runs.
+    """``batch`` copies of :class:`Plant` (same robot, dt in s and friction), rows = runs.
+
+    State: ``Q`` (B, n) positions (rad or m), ``V`` (B, n) velocities, ``A`` (B, n) the last
+    ABA accelerations; ``work`` (N_WORK_ROWS, B, n) (rows: see :mod:`tdcac_arm._kernels`) and
+    ``stick_state`` (B, n) as in :class:`Plant`.
 
     ``pin.abaInParallel`` takes (n, B) column-major arrays: the (B, n) row-major state's
     transposes are exactly that, so nothing is copied and its output lands in place."""
@@ -46,8 +51,8 @@ class BatchPlant:
         # one data per run (a pool smaller than the batch measured 2-10x slower)
         self.pool = pin.ModelPool(base.model, max(self.batch, self.threads))
         n, B = self.n, self.batch
-        self.WK = np.ascontiguousarray(np.repeat(base._WK[:, None, :], B, axis=1))
-        self.ST = np.zeros((B, n), np.int8)
+        self.work = np.ascontiguousarray(np.repeat(base._work[:, None, :], B, axis=1))
+        self.stick_state = np.zeros((B, n), np.int8)
         self.Q = np.repeat(robot.home[None, :], B, axis=0)
         self.V = np.zeros((B, n))
         self.A = np.zeros((B, n))
@@ -58,29 +63,32 @@ class BatchPlant:
         """All runs at rest at ``q`` (n,)."""
         self.Q[:] = np.asarray(q, float)[None, :]
         self.V[:] = 0.0
-        self.ST[:] = 0
-        self.WK[5:] = 0.0
+        self.stick_state[:] = 0
+        self.work[WORK_FRICTION:] = 0.0  # the friction row and its sums
 
     def hold(self, TAU: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
-        """``steps`` steps of every run under held torques TAU (B, n); returns the per-run
-        sums of friction torque and end velocity, (B, n) views."""
-        b_ = self.base
-        Q, V, A, WK, ST, P = self.Q, self.V, self.A, self.WK, self.ST, b_._P
-        varying, dry, dt = b_._varying_bounds, b_._dry, self.dt
+        """``steps`` steps of every run under held torques TAU (B, n; N*m or N); returns the
+        per-run sums of friction torque (N*m or N) and end velocity (rad/s or m/s), (B, n)
+        views valid until the next call."""
+        base = self.base
+        Q, V, A, work, stick_state = self.Q, self.V, self.A, self.work, self.stick_state
+        joint_params, varying, dry, dt = base._joint_params, base._varying_bounds, base._dry, self.dt
         moving, need = self._moving, self._need
-        model, data, pool, threads = b_.model, b_.data, self.pool, self.threads
-        WK[6:] = 0.0
-        batch_begin(TAU, V, P, WK, varying, moving)
-        qT, vT, tT, aT = Q.T, V.T, WK[4].T, A.T
+        model, data, pool, threads = base.model, base.data, self.pool, self.threads
+        work[WORK_SUM_FRICTION:] = 0.0  # both sums
+        batch_begin(TAU, V, joint_params, work, varying, moving)
+        qT, vT, tT, aT = Q.T, V.T, work[WORK_TAU_TRY].T, A.T
         for _ in range(steps):
             pin.abaInParallel(threads, pool, qT, vT, tT, aT)
-            if batch_end(Q, V, A, dt, P, WK, ST, TAU, varying, dry, moving, need):
+            if batch_end(Q, V, A, dt, joint_params, work, stick_state, TAU, varying, dry, moving,
+                         need):
                 idx = np.flatnonzero(need)
                 minv = np.stack([pin.computeMinverse(model, data, Q[b]) for b in idx])
-                failed = batch_lcp(Q, V, A, dt, minv, idx, P, WK, ST, TAU, varying, moving)
+                failed = batch_lcp(Q, V, A, dt, minv, idx, joint_params, work, stick_state, TAU,
+                                   varying, moving)
                 if failed >= 0:
                     raise TdcacError(f"friction LCP did not converge in run {failed}")
-        return WK[6], WK[7]
+        return work[WORK_SUM_FRICTION], work[WORK_SUM_V]
 
 
 def stack_controllers(controllers: Sequence[Controller]) -> Controller:

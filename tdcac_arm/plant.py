@@ -23,6 +23,10 @@ if every velocity keeps its sign; it is then the unique LCP solution.
 
 The plant knows nothing about controllers: it takes the drive torque
 ``gain * u`` (N*m or N) and returns the state.
+
+Owns :class:`Plant` (one run: model copy, parameters, state, the per-step Python loop) and
+:func:`solve_box_lcp`; the per-step arithmetic and the layout of the packed arrays it hands
+to it (``joint_params``, ``work``, ``stick_state``) are in :mod:`tdcac_arm._kernels`.
 """
 
 from __future__ import annotations
@@ -35,7 +39,11 @@ import pinocchio as pin
 from ._params import positive_float
 from .errors import ConfigError, TdcacError
 from .friction import Friction, LuGre
-from ._kernels import box_lcp, step_begin, step_end_fast, step_end_lcp, step_free
+from ._kernels import (LCP_MAX_ROUNDS, N_PARAM_ROWS, N_WORK_ROWS, PARAM_COULOMB, PARAM_COULOMB_NEG,
+                       PARAM_DAMPING, PARAM_STATIC, PARAM_STRIBECK_EXP, PARAM_STRIBECK_V,
+                       PARAM_VISCOUS, WORK_FRICTION, WORK_HI, WORK_LO, WORK_SUM_FRICTION,
+                       WORK_SUM_V, WORK_TAU_TRY, box_lcp, step_begin, step_end_fast,
+                       step_end_lcp, step_free)
 from .robot import Robot
 
 __all__ = ["Plant", "PlantState", "solve_box_lcp"]
@@ -51,7 +59,8 @@ class PlantState:
 
 
 def solve_box_lcp(W: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                  state: np.ndarray, max_iter: int = 200) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  state: np.ndarray, max_iter: int = LCP_MAX_ROUNDS
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Solve the box LCP ``w = b - W lam``, ``lo <= lam <= hi`` with complementarity.
 
     Per index i exactly one of: ``state 0`` (stick) ``w_i = 0, lo_i <= lam_i <= hi_i``;
@@ -63,13 +72,13 @@ def solve_box_lcp(W: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
         (lam, w, state) with ``w`` exactly 0 on sticking indices.
     """
     n = b.shape[0]
-    st = np.array(state, dtype=np.int8)
+    stick_state = np.array(state, dtype=np.int8)  # a copy: the kernel updates it in place
     lam, w = np.empty(n), np.empty(n)
     its = box_lcp(np.ascontiguousarray(W, float), 1.0, np.asarray(b, float),
-                  np.asarray(lo, float), np.asarray(hi, float), st, lam, w, max_iter)
+                  np.asarray(lo, float), np.asarray(hi, float), stick_state, lam, w, max_iter)
     if its < 0:
         raise TdcacError(f"friction LCP did not converge in {max_iter} pivots (W not SPD?)")
-    return lam, w, st
+    return lam, w, stick_state
 
 
 class Plant:
@@ -105,13 +114,20 @@ class Plant:
         self.data = model.createData()
         self._dry = fr.has_dry
         self._varying_bounds = fr.has_stribeck
-        self._P = np.ascontiguousarray(np.vstack([
-            self._damping, self._viscous, fr.coulomb, fr.coulomb_negative, fr.static,
-            fr.stribeck_velocity, fr.stribeck_exponent]))
-        self._WK = np.zeros((8, n))
-        self._WK[0], self._WK[1] = fr.bounds(np.ones(n))  # updated in place when varying
-        self._tau_try = self._WK[4]
-        self._st = np.zeros(n, np.int8)  # active set of the last LCP (warm start)
+        # the kernels' packed arrays; rows and units are documented in tdcac_arm._kernels
+        self._joint_params = params = np.empty((N_PARAM_ROWS, n))
+        params[PARAM_DAMPING] = self._damping
+        params[PARAM_VISCOUS] = self._viscous
+        params[PARAM_COULOMB] = fr.coulomb
+        params[PARAM_COULOMB_NEG] = fr.coulomb_negative
+        params[PARAM_STATIC] = fr.static
+        params[PARAM_STRIBECK_V] = fr.stribeck_velocity
+        params[PARAM_STRIBECK_EXP] = fr.stribeck_exponent
+        self._work = np.zeros((N_WORK_ROWS, n))
+        # bounds that do not depend on v are set once here; step_begin refreshes the others
+        self._work[WORK_LO], self._work[WORK_HI] = fr.bounds(np.ones(n))
+        self._tau_try = self._work[WORK_TAU_TRY]  # a view: what the next ABA call gets
+        self._stick_state = np.zeros(n, np.int8)  # active set of the last LCP (warm start)
         self.state = PlantState(0.0, robot.home.copy(), np.zeros(n))
         self.fast_steps = 0
         self.lcp_steps = 0
@@ -120,7 +136,7 @@ class Plant:
     def friction_torque(self) -> np.ndarray:
         """Friction torque applied over the last step (dry impulse / dt plus viscous, N*m or
         N, positive when opposing positive motion). A view: copy it to keep it."""
-        return self._WK[5]
+        return self._work[WORK_FRICTION]
 
     def reset(self, q: np.ndarray | None = None, v: np.ndarray | None = None, t: float = 0.0) -> None:
         """Set the state (default: robot home at rest)."""
@@ -130,8 +146,8 @@ class Plant:
         if q.shape != (self.model.nq,) or v.shape != (n,):
             raise ConfigError("state", (q.shape, v.shape), f"q needs {self.model.nq} and v {n} values")
         self.state = PlantState(float(t), q, v)
-        self._WK[5:] = 0.0
-        self._st[:] = np.sign(v)
+        self._work[WORK_FRICTION:] = 0.0  # the friction row and its sums
+        self._stick_state[:] = np.sign(v)
         if self.lugre is not None:
             self.lugre.reset()
 
@@ -144,40 +160,43 @@ class Plant:
         return self.state
 
     def hold(self, tau: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
-        """Take ``steps`` steps under a held torque; return the sums over those steps of the
-        friction torque and of the end-of-step velocity (views, valid until the next call).
+        """Take ``steps`` steps under a held torque ``tau`` (N*m or N); return the sums over
+        those steps of the friction torque (N*m or N) and of the end-of-step velocity (rad/s or
+        m/s), as views valid until the next call.
 
         This is the hot loop (~10^5 iterations per simulated second): locals only.
         """
         s = self.state
-        q, v, dt, P, WK, st = s.q, s.v, self.dt, self._P, self._WK, self._st
+        q, v, dt = s.q, s.v, self.dt
+        joint_params, work, stick_state = self._joint_params, self._work, self._stick_state
         model, data, tau_try, lugre = self.model, self.data, self._tau_try, self.lugre
         varying, dry = self._varying_bounds, self._dry
         aba, minverse, world = pin.aba, pin.computeMinverse, pin.Convention.WORLD
-        WK[6:] = 0.0
+        work[WORK_SUM_FRICTION:] = 0.0  # both sums
         fast = 0
-        moving = step_begin(tau, v, P, WK, varying)
+        moving: int = step_begin(tau, v, joint_params, work, varying)  # then 1, 0 or -1
         for _ in range(steps):
             if lugre is not None:
                 tau_try -= lugre.step(v, dt)
             # WORLD convention so that computeMinverse(model, data) can reuse this pass
             a = aba(model, data, q, v, tau_try, world)
             if not dry:
-                moving = step_free(q, v, a, dt, P, WK, tau, varying)
+                moving = step_free(q, v, a, dt, joint_params, work, tau, varying)
                 continue
             if moving:
-                moving = step_end_fast(q, v, a, dt, P, WK, st, tau, varying)
+                moving = step_end_fast(q, v, a, dt, joint_params, work, stick_state, tau, varying)
                 if moving >= 0:
                     fast += 1
                     continue
-            moving = step_end_lcp(q, v, a, dt, minverse(model, data), P, WK, st, 200, tau, varying)
+            moving = step_end_lcp(q, v, a, dt, minverse(model, data), joint_params, work,
+                                  stick_state, LCP_MAX_ROUNDS, tau, varying)
             if moving < 0:
                 raise TdcacError(f"friction LCP did not converge at t = {s.t} s (inertia not SPD?)")
         s.t += steps * dt
         self.fast_steps += fast
         if dry:
             self.lcp_steps += steps - fast
-        return WK[6], WK[7]
+        return work[WORK_SUM_FRICTION], work[WORK_SUM_V]
 
     def run(self, tau: np.ndarray, steps: int) -> PlantState:
         """Take ``steps`` steps under a constant drive torque."""

@@ -115,8 +115,8 @@ class DifferenceEstimator:
     def __init__(self, period: float, q0: np.ndarray, velocity_cutoff: float | None = None,
                  acceleration_cutoff: float | None = None) -> None:
         self.L = positive_float("L", period)
-        self._a_v = self._alpha("estimator.velocity_cutoff", velocity_cutoff)
-        self._a_a = self._alpha("estimator.acceleration_cutoff", acceleration_cutoff)
+        self._velocity_alpha = self._alpha("estimator.velocity_cutoff", velocity_cutoff)
+        self._acceleration_alpha = self._alpha("estimator.acceleration_cutoff", acceleration_cutoff)
         q0 = np.asarray(q0, float)
         self.q1 = q0.copy()  # q_{k-1}
         self.q2 = q0.copy()  # q_{k-2}
@@ -133,7 +133,7 @@ class DifferenceEstimator:
         inv = 1.0 / self.L
         v = (q - self.q1) * inv
         a = (q - 2.0 * self.q1 + self.q2) * (inv * inv)
-        self.qdot = v if self._a_v == 1.0 else self.qdot + self._a_v * (v - self.qdot)
-        self.qddot_prev = a if self._a_a == 1.0 else self.qddot_prev + self._a_a * (a - self.qddot_prev)
+        self.qdot = v if self._velocity_alpha == 1.0 else self.qdot + self._velocity_alpha * (v - self.qdot)
+        self.qddot_prev = a if self._acceleration_alpha == 1.0 else self.qddot_prev + self._acceleration_alpha * (a - self.qddot_prev)
         self.q2, self.q1 = self.q1, q
         return self.qdot, self.qddot_prev

@@ -133,7 +133,8 @@ class DifferenceEstimator:
         inv = 1.0 / self.L
         v = (q - self.q1) * inv
         a = (q - 2.0 * self.q1 + self.q2) * (inv * inv)
-        self.qdot = v if self._velocity_alpha == 1.0 else self.qdot + self._velocity_alpha * (v - self.qdot)
-        self.qddot_prev = a if self._acceleration_alpha == 1.0 else self.qddot_prev + self._acceleration_alpha * (a - self.qddot_prev)
+        av, aa = self._velocity_alpha, self._acceleration_alpha
+        self.qdot = v if av == 1.0 else self.qdot + av * (v - self.qdot)
+        self.qddot_prev = a if aa == 1.0 else self.qddot_prev + aa * (a - self.qddot_prev)
         self.q2, self.q1 = self.q1, q
         return self.qdot, self.qddot_prev

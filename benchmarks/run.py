@@ -40,7 +40,7 @@ N_SWEEP, SWEEP_DURATION = 256, 0.2
 
 
 def realtime_factor(repeats: int, duration: float | None = None) -> dict:
-    sc = load_scenario("ur5_reversals", None if duration is None else {"duration": duration})
+    sc = load_scenario("ur5_reversals", None if duration is None else {"duration": duration, "settle": 0.0})
     sc.run("tdcac")  # warm caches and compiled kernels
     walls = []
     for _ in range(repeats):

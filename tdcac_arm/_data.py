@@ -8,20 +8,29 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .errors import FormatError
+
 _PKG = Path(__file__).resolve().parent
 
 
 def data_dir(name: str) -> Path:
-    """The bundled folder ``name`` (``robots``, ``trajectories`` or ``scenarios``)."""
-    for cand in (_PKG / name, _PKG.parent / name):
+    """The bundled folder ``name`` (``robots``, ``trajectories`` or ``scenarios``).
+
+    Raises:
+        FormatError: the folder is in neither place (a broken installation).
+    """
+    cands = (_PKG / name, _PKG.parent / name)
+    for cand in cands:
         if cand.is_dir():
             return cand
-    raise FileNotFoundError(f"bundled data folder {name!r} not found next to {_PKG}")
+    raise FormatError(f"bundled data folder {name!r} is missing (looked for "
+                      f"{' and '.join(map(str, cands))}); reinstall tdcac_arm")
 
 
 def bundled_names(folder: str, suffix: str = ".toml") -> list[str]:
-    """Names (file stems) of the bundled files of one kind."""
+    """Names (file stems) of the bundled files of one kind; none if the folder is missing
+    or cannot be read."""
     try:
         return sorted(p.stem for p in data_dir(folder).glob(f"*{suffix}"))
-    except FileNotFoundError:
+    except (FormatError, OSError):
         return []

@@ -21,13 +21,14 @@ import pinocchio as pin
 
 from ._kernels import (WORK_FRICTION, WORK_SUM_FRICTION, WORK_SUM_V, WORK_TAU_TRY, batch_begin,
                        batch_end, batch_lcp)
+from ._params import positive_int
 from .controllers.base import Controller
 from .errors import ConfigError, DivergenceError, TdcacError
-from .plant import Plant
+from .plant import MAX_HOLD_STEPS, Plant, hold_steps, joint_array
 from .result import summary_row
 from .robot import Robot
 from .sensors import Encoder
-from .simulation import SampledLoop, SimOptions, divergence_reason
+from .simulation import SampledLoop, SimOptions, divergence_reason, limits_reason
 from .trajectory import Trajectory
 
 __all__ = ["BatchPlant", "stack_controllers", "simulate_batch"]
@@ -46,8 +47,11 @@ class BatchPlant:
     def __init__(self, robot: Robot, dt: float, batch: int, *, friction: bool = True,
                  threads: int = 1) -> None:
         base = Plant(robot, dt, friction=friction)  # one source of the model and parameters
-        self.base, self.dt, self.n, self.batch = base, base.dt, base.n, int(batch)
-        self.threads = max(1, min(int(threads), self.batch))
+        self.base, self.dt, self.n = base, base.dt, base.n
+        self.batch = positive_int("batch", batch, min_value=1)
+        if self.batch > 100_000:  # ~100 floats of state per joint and run
+            raise ConfigError("batch", batch, "at most 100000 runs per batch")
+        self.threads = min(positive_int("threads", threads), self.batch)
         # one data per run (a pool smaller than the batch measured 2-10x slower)
         self.pool = pin.ModelPool(base.model, max(self.batch, self.threads))
         n, B = self.n, self.batch
@@ -60,16 +64,26 @@ class BatchPlant:
         self._need = np.zeros(B, np.bool_)
 
     def reset(self, q: np.ndarray) -> None:
-        """All runs at rest at ``q`` (n,)."""
-        self.Q[:] = np.asarray(q, float)[None, :]
+        """All runs at rest at ``q`` (n values, rad or m; ShapeError / ConfigError otherwise)."""
+        self.Q[:] = joint_array("q", q, (self.n,), "rad or m")[None, :]
         self.V[:] = 0.0
         self.stick_state[:] = 0
         self.work[WORK_FRICTION:] = 0.0  # the friction row and its sums
 
     def hold(self, TAU: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
-        """``steps`` steps of every run under held torques TAU (B, n; N*m or N); returns the
-        per-run sums of friction torque (N*m or N) and end velocity (rad/s or m/s), (B, n)
-        views valid until the next call."""
+        """``steps`` (>= 0) steps of every run under held torques TAU (B, n; N*m or N); returns
+        the per-run sums of friction torque (N*m or N) and end velocity (rad/s or m/s), (B, n)
+        views valid until the next call.
+
+        TAU and ``steps`` are checked first (ShapeError, ConfigError), in about 2 us against
+        the milliseconds of a batch step; the state is not (a frozen diverged run may hold
+        any value)."""
+        if not (isinstance(TAU, np.ndarray) and TAU.dtype == np.float64
+                and TAU.shape == self.Q.shape and TAU.flags.c_contiguous
+                and np.isfinite(TAU).all()):
+            TAU = joint_array("TAU", TAU, self.Q.shape, "N*m or N")
+        if steps.__class__ is not int or not 0 <= steps <= MAX_HOLD_STEPS:
+            steps = hold_steps(steps)
         base = self.base
         Q, V, A, work, stick_state = self.Q, self.V, self.A, self.work, self.stick_state
         joint_params, varying, dry, dt = base._joint_params, base._varying_bounds, base._dry, self.dt
@@ -128,26 +142,44 @@ def simulate_batch(robot: Robot, controllers: Sequence[Controller], trajectory: 
     div: list[DivergenceError | None] = [None] * B
     emax_all, esq_all = np.zeros((B, n)), np.zeros((B, n))
     emax, esq = np.zeros((B, n)), np.zeros((B, n))
-    count = np.zeros(B)
+    count, count_all = np.zeros(B), np.zeros(B)
     for k in range(steps):
         t, _, _, u, u_app, e = loop.sample(k, plant.Q)
         ae = np.abs(e)
-        # a diverged run is frozen: zero command, its errors no longer counted
-        for b in np.flatnonzero(active & ~loop.within_bounds(ae, u)):
-            j, reason = divergence_reason(e[b], u[b], opts.error_bound)
+        # the checks of simulate, in its order: the torque (finite exactly when the applied
+        # command is) and the error bound, then the joint limits (simulate checks those on
+        # its log, so the sample that left them is not counted either). A diverged run is
+        # frozen: zero command, its errors no longer counted.
+        tau = gain * u_app
+        for b in np.flatnonzero(active & ~loop.within_bounds(ae, tau)):
+            j, reason = divergence_reason(e[b], tau[b], opts.error_bound)
+            div[b] = DivergenceError(t, robot.joint_names[j], reason)
+            active[b] = False
+        outside = active & ((plant.Q < robot.lower) | (plant.Q > robot.upper)).any(axis=1)
+        for b in np.flatnonzero(outside):
+            j, reason = limits_reason(plant.Q[b], robot)
             div[b] = DivergenceError(t, robot.joint_names[j], reason)
             active[b] = False
         u_app = np.where(active[:, None], u_app, 0.0)
         ae = np.where(active[:, None], ae, 0.0)
         np.maximum(emax_all, ae, out=emax_all)
         esq_all += ae * ae
+        count_all += active
         if t >= settle:
             np.maximum(emax, ae, out=emax)
             esq += ae * ae
             count += active
         plant.hold(gain * u_app, sub)
         loop.u_prev = u_app
-    if not count.any():  # as Result.metrics: no sample after settle -> all samples
-        emax, esq, count = emax_all, esq_all, np.full(B, float(steps))
-    rms = np.sqrt(esq / np.maximum(count, 1)[:, None])
-    return [summary_row(emax[b].tolist(), rms[b].tolist(), div[b]) for b in range(B)]
+    rows = []
+    for i, d in enumerate(div):
+        if count_all[i] == 0:  # diverged at t = 0: no sample to measure (as Result.metrics)
+            t0 = d.t if d is not None else 0.0
+            rows.append(summary_row([None] * n, [None] * n, d, (
+                f"no sample: the run diverged at t = {t0:g} s, before its first sample")))
+            continue
+        # as Result.metrics: no sample of this run after settle -> all its samples
+        mx, sq, c = (emax[i], esq[i], count[i]) if count[i] else (emax_all[i], esq_all[i],
+                                                                   count_all[i])
+        rows.append(summary_row(mx.tolist(), np.sqrt(sq / c).tolist(), d))
+    return rows

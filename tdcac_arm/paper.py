@@ -20,7 +20,6 @@ What is computed, in order:
 
 from __future__ import annotations
 
-import json
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
@@ -30,7 +29,7 @@ import numpy as np
 
 from .controllers import TDC, TDCAC
 from .errors import TdcacError
-from .io import atomic_write_text, ensure_dir
+from .io import atomic_write_text
 from .paper_result import MM, GammaPoint, PaperResult, PaperSetup, Stability
 from .result import Result
 from .robot import Robot
@@ -185,40 +184,49 @@ def compute_paper(setup: PaperSetup | None = None, *, workers: int = 2,
         tde_errors=tde_errors(ac_run, setup), impulse_responses=impulses)
 
 
+PAPER_OUTPUTS = ("report.md", "paper.json", "*.png")  # what run_paper owns in its folder
+
+
 def run_paper(out: str | Path = "paper_out", *, quiet: bool = False, workers: int = 2,
               write_robot_toml: bool = False, setup: PaperSetup | None = None) -> PaperResult:
     """Compute (:func:`compute_paper`), then write DIR/report.md, DIR/paper.json and the
     figures (PNG); with ``write_robot_toml`` also the calibrated F_c into the bundled
-    robot file. Returns the result, ``figures`` naming the files written."""
+    robot file. Returns the result, ``figures`` naming the files written.
+
+    DIR is replaced as a whole (:func:`tdcac_arm.io.output_transaction`): it holds the
+    complete old or the complete new set whatever interrupts the run, and is locked
+    against a second writer from the start."""
     from tqdm import tqdm
 
+    from .io import output_transaction, strict_json
     from .paper_report import render_report
     from .viz.paper_figures import paper_figures
     from .viz.plots import save_figure
 
-    out = ensure_dir(out)
-    bar = tqdm(total=6, desc="paper", disable=quiet, unit="stage")
-    started: list[str] = []
+    with output_transaction(out, PAPER_OUTPUTS) as stage:
+        bar = tqdm(total=6, desc="paper", disable=quiet, unit="stage")
+        started: list[str] = []
 
-    def stage(name: str) -> None:
-        if started:  # a stage is done when the next one starts
-            bar.update()
-        started.append(name)
-        bar.set_postfix_str(name)
+        def stage_started(name: str) -> None:
+            if started:  # a stage is done when the next one starts
+                bar.update()
+            started.append(name)
+            bar.set_postfix_str(name)
 
-    result = compute_paper(setup, workers=workers, stage=stage)
-    stage("writing")
-    figs = paper_figures(result)
-    for name, fig in figs.items():
-        save_figure(fig, out / name)
-    result = replace(result, figures=tuple(figs))
-    atomic_write_text(out / "paper.json", json.dumps(result.to_dict(), indent=2))
-    atomic_write_text(out / "report.md", render_report(result))
+        try:
+            result = compute_paper(setup, workers=workers, stage=stage_started)
+            stage_started("writing")
+            figs = paper_figures(result)
+            for name, fig in figs.items():
+                save_figure(fig, stage / name)
+            result = replace(result, figures=tuple(figs))
+            atomic_write_text(stage / "paper.json", strict_json(result.to_dict(), indent=2))
+            atomic_write_text(stage / "report.md", render_report(result))
+            bar.update(bar.total - bar.n)
+        finally:
+            bar.close()
     if write_robot_toml:
-        stage("robot file")
         write_calibrated_robot(result.coulomb_friction_N, setup=result.setup)
-    bar.update(bar.total - bar.n)
-    bar.close()
     return result
 
 

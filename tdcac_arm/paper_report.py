@@ -45,7 +45,8 @@ def _figure_notes(r: PaperResult) -> dict[str, str]:
     gammas = ", ".join(f"{g:g}" for g in r.setup.impulse_gammas)
     return {
         "fig10_tracking_error.png":
-            "tracking error of TDC and TDCAC (mm), reversals dotted (Fig. 10).",
+            "tracking error of TDC and TDCAC (mm), reference velocity reversals as grey\n"
+            "  lines (Fig. 10).",
         "fig4_compensator_magnitude.png":
             "|G(j omega)| of eq. 22 for several gamma (Fig. 4).",
         "fig7_power_spectra.png":
@@ -66,7 +67,8 @@ def _reading_row(label: str, p: GammaPoint) -> str:
 
 def render_report(r: PaperResult) -> str:
     """report.md: setup, calibration, Table 2 by prediction, the gamma convention,
-    stability and the figures written (``r.figures``), as Markdown."""
+    stability and the figures written (``r.figures``), as Markdown. No table cell holds a
+    bare ``|`` (it would split the cell): headers say "max abs. error"."""
     s, st = r.setup, r.stability
     lit, per = r.gamma_literal, r.gamma_per_sample
     t2_tdc, t2_ac = _paper_mm(s.table2_tdc_mm), _paper_mm(s.table2_tdcac_mm)
@@ -120,14 +122,14 @@ to {s.tol * 100:g} %) so that TDC's max |error| equals Table 2's {t2_tdc} mm:
 Table 1 gives gamma = {s.gamma_table1:g}, while eq. 22 makes gamma the cut-off frequency (rad/s)
 of the high-pass filter from eps to eps_tilde.
 
-| reading | gamma, rad/s | TDCAC max |error|, mm | stable |
+| reading | gamma, rad/s | TDCAC max abs. error, mm | stable |
 |---|---|---|---|
 {_reading_row("literal", lit)}
 {_reading_row(f"per sample ({s.gamma_table1:g} / L)", per)}
 
 Sweep (same friction, same gains):
 
-| gamma, rad/s | max |error|, mm | stable |
+| gamma, rad/s | max abs. error, mm | stable |
 |---|---|---|
 {rows}
 

@@ -27,18 +27,22 @@ The plant knows nothing about controllers: it takes the drive torque
 Owns :class:`Plant` (one run: model copy, parameters, state, the per-step Python loop) and
 :func:`solve_box_lcp`; the per-step arithmetic and the layout of the packed arrays it hands
 to it (``joint_params``, ``work``, ``stick_state``) are in :mod:`tdcac_arm._kernels`.
+The public entry points (reset, step, hold, run) check shapes, types and finiteness before
+the compiled kernels see an array; the sampled loop calls the unchecked ``_hold``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ._params import positive_float
-from .errors import ConfigError, TdcacError
+from ._params import positive_float, positive_int
+from .errors import ConfigError, DivergenceError, TdcacError
 from .friction import Friction, LuGre
+from .checks import joint_array
 from ._kernels import (LCP_MAX_ROUNDS, N_PARAM_ROWS, N_WORK_ROWS, PARAM_COULOMB, PARAM_COULOMB_NEG,
                        PARAM_DAMPING, PARAM_STATIC, PARAM_STRIBECK_EXP, PARAM_STRIBECK_V,
                        PARAM_VISCOUS, WORK_FRICTION, WORK_HI, WORK_LO, WORK_SUM_FRICTION,
@@ -46,7 +50,19 @@ from ._kernels import (LCP_MAX_ROUNDS, N_PARAM_ROWS, N_WORK_ROWS, PARAM_COULOMB,
                        step_end_lcp, step_free)
 from .robot import Robot
 
-__all__ = ["Plant", "PlantState", "solve_box_lcp"]
+__all__ = ["Plant", "PlantState", "solve_box_lcp", "joint_array", "hold_steps", "MAX_HOLD_STEPS"]
+
+
+MAX_HOLD_STEPS = 10**9  # per call: hours of wall time (as a scenario's cap on a whole run)
+
+
+def hold_steps(steps: Any) -> int:
+    """``steps`` of a hold as an int, 0 to MAX_HOLD_STEPS; ConfigError otherwise."""
+    steps = positive_int("steps", steps, min_value=0)
+    if steps > MAX_HOLD_STEPS:
+        raise ConfigError("steps", steps, f"at most {MAX_HOLD_STEPS:.0e} per call (hours of "
+                          "wall time); hold in several calls")
+    return steps
 
 
 @dataclass
@@ -94,6 +110,12 @@ class Plant:
 
     def __init__(self, robot: Robot, dt: float, *, friction: bool = True,
                  lugre: LuGre | None = None) -> None:
+        if not isinstance(robot, Robot):
+            raise ConfigError("robot", type(robot).__name__, "a Robot, e.g. Robot.load(name)")
+        if not isinstance(friction, (bool, np.bool_)):
+            raise ConfigError("friction", friction, "True or False")
+        if lugre is not None and not isinstance(lugre, LuGre):
+            raise ConfigError("lugre", type(lugre).__name__, "a LuGre model or None")
         self.robot = robot
         self.dt = positive_float("dt", dt)
         n = robot.n
@@ -139,20 +161,20 @@ class Plant:
         return self._work[WORK_FRICTION]
 
     def reset(self, q: np.ndarray | None = None, v: np.ndarray | None = None, t: float = 0.0) -> None:
-        """Set the state (default: robot home at rest)."""
+        """Set the state: q (rad or m, default robot home), v (rad/s or m/s, default rest),
+        t (s); ShapeError or ConfigError for a wrong shape or a non-finite value."""
         n = self.n
-        q = self.robot.home.copy() if q is None else np.array(q, float)
-        v = np.zeros(n) if v is None else np.array(v, float)
-        if q.shape != (self.model.nq,) or v.shape != (n,):
-            raise ConfigError("state", (q.shape, v.shape), f"q needs {self.model.nq} and v {n} values")
-        self.state = PlantState(float(t), q, v)
+        q = self.robot.home.copy() if q is None else joint_array("q", q, (n,), "rad or m").copy()
+        v = np.zeros(n) if v is None else joint_array("v", v, (n,), "rad/s or m/s").copy()
+        t = positive_float("t", t, strict=False)
+        self.state = PlantState(t, q, v)
         self._work[WORK_FRICTION:] = 0.0  # the friction row and its sums
         self._stick_state[:] = np.sign(v)
         if self.lugre is not None:
             self.lugre.reset()
 
     def step(self, tau: np.ndarray) -> PlantState:
-        """Advance one dt under drive torque ``tau`` (N*m or N, before back-EMF).
+        """Advance one dt under drive torque ``tau`` (n values, N*m or N, before back-EMF).
 
         The state arrays are updated in place (copy them to keep a snapshot).
         """
@@ -160,9 +182,35 @@ class Plant:
         return self.state
 
     def hold(self, tau: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
-        """Take ``steps`` steps under a held torque ``tau`` (N*m or N); return the sums over
-        those steps of the friction torque (N*m or N) and of the end-of-step velocity (rad/s or
-        m/s), as views valid until the next call.
+        """Take ``steps`` (>= 0) steps under a held torque ``tau`` (n values, N*m or N); return
+        the sums over those steps of the friction torque (N*m or N) and of the end-of-step
+        velocity (rad/s or m/s), as views valid until the next call.
+
+        ``tau``, ``steps`` and the state are checked first (ShapeError, ConfigError: the
+        compiled kernels would read out of bounds, or take NaN for rest and freeze q), and a
+        state that is not finite afterwards is a DivergenceError.
+        """
+        tau = joint_array("tau", tau, (self.n,), "N*m or N")
+        steps = hold_steps(steps)
+        s = self.state
+        if self._bad_joint() is not None:
+            raise ConfigError(f"plant state on joint {self._bad_joint()}", (s.q.tolist(),
+                              s.v.tolist()), "finite q and v; set them with reset()")
+        out = self._hold(tau, steps)
+        if self._bad_joint() is not None:
+            raise DivergenceError(s.t, str(self._bad_joint()), "non-finite plant state (a "
+                                  "torque too large for the model?)")
+        return out
+
+    def _bad_joint(self) -> str | None:
+        """Name of the first joint whose q or v is not finite, or None."""
+        s = self.state
+        bad = ~(np.isfinite(s.q) & np.isfinite(s.v))
+        return self.robot.joint_names[int(np.argmax(bad))] if bad.any() else None
+
+    def _hold(self, tau: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`hold` without the checks: the sampled loop's path, whose ``tau`` is a finite
+        float64 (n,) array by construction.
 
         This is the hot loop (~10^5 iterations per simulated second): locals only.
         """
@@ -199,9 +247,6 @@ class Plant:
         return work[WORK_SUM_FRICTION], work[WORK_SUM_V]
 
     def run(self, tau: np.ndarray, steps: int) -> PlantState:
-        """Take ``steps`` steps under a constant drive torque."""
-        tau = np.asarray(tau, float)
-        if tau.shape != (self.n,):
-            raise ConfigError("tau", tau.shape, f"expected {self.n} values")
-        self.hold(tau, int(steps))
+        """Take ``steps`` steps under a constant drive torque ``tau`` (n values, N*m or N)."""
+        self.hold(tau, steps)
         return self.state

@@ -10,10 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import DivergenceError, FormatError
+from .errors import ConfigError, DivergenceError, FormatError
 from .io import atomic_write
 
-__all__ = ["Result", "Metrics", "summary_row", "FORMAT_VERSION"]
+__all__ = ["Result", "Metrics", "summary_row", "divergence_info", "FORMAT_VERSION"]
 
 FORMAT_VERSION = 1
 _ARRAYS = ("t", "q", "qdot", "q_ref", "qdot_ref", "command", "applied_command", "applied_torque",
@@ -27,31 +27,49 @@ class Metrics:
     max_abs_error / rms_error: after ``settle`` s, rad or m; reversal_max_error: max |e|
     within ``window`` s of a velocity reversal of the reference; effort_rms: RMS applied
     joint torque (N*m or N); command_total_variation: sum |u_k - u_{k-1}| of the applied
-    command (chatter), command units.
+    command (chatter), command units. A run with no logged sample (it diverged at t = 0)
+    has None for every value and ``null_reason`` saying why. The divergence itself is the
+    Result's ``diverged``; reports add it with :func:`divergence_info`.
     """
 
     joints: list[str]
-    max_abs_error: list[float]
-    rms_error: list[float]
-    reversal_max_error: list[float]
-    effort_rms: list[float]
-    command_total_variation: list[float]
+    max_abs_error: list[float | None]
+    rms_error: list[float | None]
+    reversal_max_error: list[float | None]
+    effort_rms: list[float | None]
+    command_total_variation: list[float | None]
     settle: float
     window: float
     diverged: bool
+    null_reason: str | None = None
 
     def to_dict(self) -> dict:
-        """Plain data (metrics.json)."""
-        return dict(self.__dict__)
+        """Plain data; ``null_reason`` only when set."""
+        d = dict(self.__dict__)
+        if d["null_reason"] is None:
+            del d["null_reason"]
+        return d
 
 
-def summary_row(max_abs_error: list[float], rms_error: list[float],
-                diverged: DivergenceError | None, **extra: Any) -> dict[str, Any]:
+def divergence_info(diverged: DivergenceError | None) -> dict[str, Any]:
+    """``{}`` or, for a diverged run, ``divergence`` (the message) and
+    ``divergence_detail`` (``t`` s, ``joint``, ``reason``): the keys every report adds."""
+    if diverged is None:
+        return {}
+    return {"divergence": str(diverged), "divergence_detail": {
+        "t": float(diverged.t), "joint": str(diverged.joint), "reason": str(diverged.reason)}}
+
+
+def summary_row(max_abs_error: list[float | None], rms_error: list[float | None],
+                diverged: DivergenceError | None, null_reason: str | None = None,
+                **extra: Any) -> dict[str, Any]:
     """One run's row in ``compare`` and ``sweep`` output: max and RMS |e| per joint (rad or
     m), any ``extra`` per-joint metrics, ``diverged`` and, for a diverged run, the
-    ``divergence`` text (time, joint, reason)."""
+    ``divergence`` text and its ``divergence_detail`` (time, joint, reason); values are None
+    with ``null_reason`` when the run has no sample."""
     return {"max_abs_error": max_abs_error, "rms_error": rms_error, **extra,
-            "diverged": diverged is not None, **({"divergence": str(diverged)} if diverged else {})}
+            "diverged": diverged is not None, **divergence_info(diverged),
+            **({"null_reason": null_reason} if null_reason else {})}
 
 
 @dataclass(frozen=True)
@@ -97,15 +115,24 @@ class Result:
         return out
 
     def metrics(self, settle: float = 0.0, window: float = 0.1) -> Metrics:
-        """Tracking metrics after ``settle`` s; reversal errors within ``window`` s of a
-        reference velocity reversal (see :class:`Metrics`)."""
+        """Tracking metrics after ``settle`` s (every sample if none is that late);
+        reversal errors within ``window`` s of a reference velocity reversal (see
+        :class:`Metrics`)."""
+        settle = _finite("settle", settle, 0.0, "a finite number of seconds >= 0")
+        window = _finite("window", window, None, "a finite number of seconds > 0")
         e = self.error
         n = e.shape[1]
+        if len(self.t) == 0:
+            when = (f"the run diverged at t = {self.diverged.t:g} s, before its first sample"
+                    if self.diverged is not None else "the result holds no sample")
+            none: list[float | None] = [None] * n
+            return Metrics(list(self.joint_names), none, none, none, none, none, settle, window,
+                           self.diverged is not None, f"no sample: {when}")
         mask = self.t >= settle
         if not mask.any():
             mask = np.ones_like(self.t, bool)
         es = e[mask]
-        rev = []
+        rev: list[float | None] = []
         for i, times in enumerate(self.reversal_times()):
             near = np.zeros_like(self.t, bool)
             for tr in times:
@@ -126,7 +153,7 @@ class Result:
         """:func:`summary_row` of this run's :meth:`metrics` (``extra``: further
         :class:`Metrics` fields to include, e.g. ``("reversal_max_error",)``)."""
         m = self.metrics(settle=settle, window=window)
-        return summary_row(m.max_abs_error, m.rms_error, self.diverged,
+        return summary_row(m.max_abs_error, m.rms_error, self.diverged, m.null_reason,
                            **{k: getattr(m, k) for k in extra})
 
     # ------------------------------------------------------------------ files
@@ -158,25 +185,82 @@ class Result:
 
     @classmethod
     def load(cls, path: str | Path) -> "Result":
-        """Read a file written by :meth:`save`; FormatError for anything else."""
+        """Read a file written by :meth:`save`; FormatError (one line) for anything else:
+        missing, empty, truncated, foreign or inconsistent files."""
         p = Path(path)
+        bad = f"result file {str(p)!r} is not a tdcac_arm result"
         try:
             with np.load(p, allow_pickle=False) as z:
+                if not hasattr(z, "files"):
+                    raise FormatError(f"{bad}: a single .npy array, not an .npz archive")
+                if "__meta__" not in z.files:
+                    raise FormatError(f"{bad}: it has no __meta__ record")
                 meta = json.loads(str(z["__meta__"]))
+                if not isinstance(meta, dict):
+                    raise FormatError(f"{bad}: its metadata is not a JSON object")
+                _check_version(p, meta.get("format_version"))
+                missing = [k for k in _ARRAYS if k not in z.files]
+                if missing:
+                    raise FormatError(f"{bad}: it lacks {', '.join(missing)}")
+                names = meta.get("signals", [])
+                if not isinstance(names, list) or not all(isinstance(k, str) for k in names):
+                    raise FormatError(f"{bad}: its signal list is malformed")
                 arrays = {k: z[k] for k in _ARRAYS}
-                signals = {k: z[f"signal_{k}"] for k in meta.get("signals", [])}
+                signals = {k: z[f"signal_{k}"] for k in names}
         except FileNotFoundError:
             raise FormatError(f"result file {str(p)!r} does not exist") from None
-        except (OSError, ValueError, KeyError, json.JSONDecodeError, zipfile.BadZipFile) as exc:
-            raise FormatError(f"result file {str(p)!r} is not a tdcac_arm result: {exc}") from None
-        version = meta.get("format_version")
-        if not isinstance(version, int) or version > FORMAT_VERSION:
-            raise FormatError(f"result file {str(p)!r} has format version {version!r}; this "
-                              f"tdcac_arm reads versions <= {FORMAT_VERSION} (upgrade tdcac_arm)")
+        except IsADirectoryError:
+            raise FormatError(f"result file {str(p)!r} is a folder") from None
+        except FormatError:
+            raise
+        except EOFError:
+            raise FormatError(f"{bad}: the file is empty") from None
+        except Exception as exc:  # truncated zip, bad member, zlib error, ... : one line
+            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise FormatError(f"{bad}: {msg}") from None
+        joints = meta.get("joint_names")
+        if not isinstance(joints, list) or not all(isinstance(j, str) for j in joints):
+            raise FormatError(f"{bad}: joint_names is missing or not a list of names")
+        if not isinstance(meta.get("metadata", {}), dict):
+            raise FormatError(f"{bad}: metadata is not a table")
+        _check_shapes(bad, arrays, signals, len(joints))
         div = meta.get("diverged")
-        diverged = None if div is None else DivergenceError(div["t"], div["joint"], div["reason"])
-        return cls(**arrays, signals=signals, joint_names=meta["joint_names"],
-                   metadata=meta["metadata"], diverged=diverged)
+        if div is not None:
+            if not (isinstance(div, dict) and {"t", "joint", "reason"} <= set(div)
+                    and isinstance(div["t"], (int, float)) and not isinstance(div["t"], bool)):
+                raise FormatError(f"{bad}: its divergence record is malformed")
+            div = DivergenceError(float(div["t"]), str(div["joint"]), str(div["reason"]))
+        return cls(**arrays, signals=signals, joint_names=joints,
+                   metadata=meta.get("metadata", {}), diverged=div)
+
+
+def _finite(field: str, value: Any, min_value: float | None, allowed: str) -> float:
+    """``value`` as a float: finite, and ``>= min_value`` (``> 0`` when None)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ConfigError(field, value, allowed)
+    x = float(value)
+    if not np.isfinite(x) or (x <= 0 if min_value is None else x < min_value):
+        raise ConfigError(field, value, allowed)
+    return x
+
+
+def _check_version(p: Path, version: Any) -> None:
+    if isinstance(version, bool) or not isinstance(version, int) or version > FORMAT_VERSION:
+        raise FormatError(f"result file {str(p)!r} has format version {version!r}; this "
+                          f"tdcac_arm reads versions <= {FORMAT_VERSION} (upgrade tdcac_arm)")
+
+
+def _check_shapes(bad: str, arrays: dict[str, np.ndarray], signals: dict[str, np.ndarray],
+                  n: int) -> None:
+    """t is (N,) and every other array (N, n) of real numbers."""
+    t = arrays["t"]
+    if t.ndim != 1:
+        raise FormatError(f"{bad}: t has shape {t.shape}, expected (N,)")
+    for k, a in [*arrays.items(), *((f"signal_{k}", v) for k, v in signals.items())]:
+        if a.dtype.kind not in "fiu":
+            raise FormatError(f"{bad}: {k} holds {a.dtype}, expected numbers")
+        if k != "t" and a.shape != (len(t), n):
+            raise FormatError(f"{bad}: {k} has shape {a.shape}, expected {(len(t), n)}")
 
 
 def _versions() -> dict[str, Any]:

@@ -11,6 +11,7 @@ coordinate (revolute, prismatic) are supported; a joint angle is then simply ``q
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Sequence
@@ -22,6 +23,7 @@ from ._params import per_joint, positive_float
 from .actuators import Actuator
 from .errors import ConfigError, UnknownNameError
 from .friction import Friction
+from .checks import check_physical, joint_array
 from .robot_loading import (LoadedModel, VisualSource, load_example_robot_data, load_urdf,
                             read_robot_file, resolve_robot)
 from .sensors import Encoder
@@ -76,6 +78,18 @@ class Robot:
     source: dict = field(default_factory=dict)
     _visual: VisualSource | None = field(default=None, repr=False, compare=False)
 
+    def __post_init__(self) -> None:
+        """Refuse a physically impossible model or home (see
+        :func:`tdcac_arm.checks.check_physical`). Every Robot passes here, each
+        :meth:`with_params` copy too (about 0.5 ms for 7 joints)."""
+        vis = self._visual  # a locked joint's home value is only in the full model's
+        if vis is not None and not np.isfinite(vis.q_ref).all():
+            full, i = vis.full_model, int(np.flatnonzero(~np.isfinite(vis.q_ref))[0])
+            j = max(j for j in range(1, full.njoints) if full.idx_qs[j] <= i)
+            raise ConfigError(f"home on joint {full.names[j]}", float(vis.q_ref[i]),
+                              "a finite value, rad or m")
+        check_physical(self.model, self.home)
+
     # ------------------------------------------------------------------ loading
     @classmethod
     def load(cls, name: str | Path, **overrides: Any) -> "Robot":
@@ -83,8 +97,12 @@ class Robot:
 
         ``name`` is tried in that order: ``robots/<name>.toml``, an
         example-robot-data name, then a path to a ``.urdf`` or ``.toml`` file.
-        Keyword overrides are those of :meth:`with_params`.
+        Keyword overrides are those of :meth:`with_params` (another is a ConfigError).
         """
+        allowed = [k for k in inspect.signature(cls.with_params).parameters if k != "self"]
+        unknown = sorted(set(overrides) - set(allowed))
+        if unknown:
+            raise ConfigError("Robot.load keyword", unknown[0], f"allowed: {', '.join(allowed)}")
         src = resolve_robot(name)
         if src.kind == "robot_file":
             robot = cls.from_toml(src.where)
@@ -109,9 +127,10 @@ class Robot:
             friction: :class:`Friction` or a dict of its ``create`` arguments (N*m or N).
             armature: reflected rotor inertia per joint, kg*m^2 (kg for prismatic).
             actuator, encoder: objects or dicts as in the robot TOML.
-            home: initial configuration of the full model, rad or m (default: neutral).
+            home: initial configuration of the full model, rad or m (default: neutral, clipped
+                into the joint limits).
         """
-        loaded = load_urdf(path, package_dirs, locked_joints, home)
+        loaded = _default_home(load_urdf(path, package_dirs, locked_joints, home), home)
         return cls._from_loaded(name or Path(path).stem, loaded, friction=friction,
                                 armature=armature, actuator=actuator, encoder=encoder)
 
@@ -122,8 +141,9 @@ class Robot:
         Keyword arguments are those of :meth:`from_urdf` except ``package_dirs``.
         """
         opts = dict(kwargs)
-        loaded = load_example_robot_data(erd_name, opts.pop("locked_joints", ()),
-                                         opts.pop("home", None))
+        home = opts.pop("home", None)
+        loaded = _default_home(load_example_robot_data(erd_name, opts.pop("locked_joints", ()),
+                                                       home), home)
         return cls._from_loaded(opts.pop("name", None) or erd_name, loaded, **opts)
 
     @classmethod
@@ -149,11 +169,12 @@ class Robot:
         n = model.nv
         if n == 0:
             raise ConfigError("joints", [], "the model has no movable joint")
+        if armature is not None:  # before the base Robot: a rotor may be all a joint moves
+            model.armature = per_joint("armature", armature, n, min_value=0.0).copy()
         # defaults: no friction, torque drive at the URDF effort limits, ideal sensor
         base = cls(name, model, Friction.none(n), Actuator.torque(n, _effort_limit(model)),
                    Encoder.create(n), loaded.home, loaded.source, loaded.visual)
-        return base.with_params(friction=friction, armature=armature, actuator=actuator,
-                                encoder=encoder)
+        return base.with_params(friction=friction, actuator=actuator, encoder=encoder)
 
     # --------------------------------------------------------------- properties
     @property
@@ -212,7 +233,7 @@ class Robot:
         ``q`` is in rad or m; ``data`` is an optional reusable ``model.createData()``.
         """
         data = data or self.model.createData()
-        M = pin.crba(self.model, data, np.asarray(q, float))
+        M = pin.crba(self.model, data, joint_array("q", q, (self.model.nq,), "rad or m"))
         return np.triu(M) + np.triu(M, 1).T
 
     # -------------------------------------------------------------- variations
@@ -264,6 +285,19 @@ class Robot:
                 "actuator": {"kind": self.actuator.kind, **self.actuator.params},
                 "encoder": self.encoder.to_dict(), "home": self.home.tolist(),
                 "source": self.source}
+
+
+def _default_home(loaded: LoadedModel, home: Any) -> LoadedModel:
+    """``loaded`` with its default home (neutral, used when ``home`` is None) clipped into the
+    joint limits: a neutral 0 can lie outside them (the Panda's elbow)."""
+    if home is not None:
+        return loaded
+    m = loaded.model
+    clipped = np.clip(loaded.home, m.lowerPositionLimit, m.upperPositionLimit)
+    if m.nq == m.nv and not np.array_equal(clipped, loaded.home):
+        clipped.setflags(write=False)
+        return replace(loaded, home=clipped)
+    return loaded
 
 
 def _effort_limit(model: pin.Model) -> np.ndarray:

@@ -4,7 +4,9 @@ Owns everything between a robot name (or file) and a Pinocchio model: which name
 what a name resolves to, the robot TOML schema, URDF parsing, example-robot-data loading,
 locking joints (model reduction) and the lazily built visual geometry. Turning parameter
 tables into Friction / Actuator / Encoder objects is :meth:`tdcac_arm.robot.Robot.with_params`'s
-job; a :class:`RobotFile` only carries the tables.
+job; a :class:`RobotFile` only carries the tables. The robot TOML schema
+(:data:`ROBOT_FILE_SCHEMA`) and the friction, sensor and actuator tables it shares with
+scenario files live here.
 """
 
 from __future__ import annotations
@@ -20,16 +22,83 @@ import pinocchio as pin
 from ._data import bundled_names, data_dir
 from .errors import ConfigError, FormatError, UnknownNameError
 from .io import load_toml
+from .schema import (INTEGER, JOINTS, NUMBERS, STRING, STRINGS, TABLE, Field, Schema,
+                     check_field, validate)
 
 __all__ = ["bundled_robot_names", "example_robot_data_names", "RobotSource", "resolve_robot",
            "RobotFile", "read_robot_file", "VisualSource", "LoadedModel", "load_urdf",
-           "load_example_robot_data"]
+           "load_example_robot_data", "ROBOT_FILE_SCHEMA", "FRICTION_SCHEMA", "SENSOR_SCHEMA",
+           "ACTUATOR_SCHEMA", "MAX_SENSOR_DELAY"]
 
-# "description" and "source" are documentation only: accepted, not used.
-_TOML_KEYS = {"name", "description", "urdf", "example_robot_data", "package_dirs",
-              "locked_joints", "home", "armature", "actuator", "friction", "sensor", "source"}
-_FRICTION_KEYS = {"coulomb", "coulomb_negative", "static", "viscous", "stribeck_velocity",
-                  "stribeck_exponent", "source"}
+# A delay line holds `delay` readings: beyond 1e5 samples (100 s at 1 kHz) it is no sensor,
+# and 1e10 would allocate 80 GB before the first sample.
+MAX_SENSOR_DELAY = 100_000
+_FORCE = "N*m or N"
+
+
+def _level(name: str, doc: str, unit: str = _FORCE, **kw: Any) -> Field:
+    return Field(name, JOINTS, doc, unit, lo=0.0, **kw)
+
+
+FRICTION_SCHEMA = Schema("friction", (
+    _level("coulomb", "Coulomb level F_c for qdot > 0"),
+    _level("coulomb_negative", "Coulomb level (magnitude) for qdot < 0; default: coulomb"),
+    _level("static", "breakaway level F_s >= both Coulomb levels; default: their maximum"),
+    _level("viscous", "viscous coefficient b", "N*m*s/rad or N*s/m"),
+    _level("stribeck_velocity", "Stribeck velocity v_s > 0; 0 (or absent): no Stribeck curve, "
+           "F_s only at rest", "rad/s or m/s"),
+    Field("stribeck_exponent", JOINTS, "Stribeck exponent delta (2: Gaussian)", lo=0.0,
+          lo_open=True, default=2.0),
+))
+SENSOR_SCHEMA = Schema("sensor", (
+    _level("resolution", "encoder quantisation step (0: not quantised)", "rad or m", default=0.0),
+    Field("counts_per_rev", JOINTS, "encoder counts per revolution, instead of resolution",
+          "1/rev", lo=0.0, lo_open=True, hi=1e15),
+    _level("noise_std", "standard deviation of Gaussian noise added before quantising",
+           "rad or m", default=0.0),
+    Field("delay", INTEGER, "measurement delay in whole controller samples; below the run's "
+          "number of samples", "samples", default=0, lo=0, hi=MAX_SENSOR_DELAY),
+))
+ACTUATOR_SCHEMA = Schema("actuator", (
+    Field("type", STRING, "drive; a table of another type than the robot's starts afresh",
+          choices=("torque", "dc_motor")),
+    Field("limit", JOINTS, "[torque] effort limit |tau| <= limit; default: the URDF effort "
+          "limits", _FORCE, lo=0.0, lo_open=True, allow_inf=True),
+    Field("unit", STRING, "[torque] command unit shown in reports", default="N*m"),
+    Field("torque_constant", JOINTS, "[dc_motor] K_T (required)", "N*m/A or N/A", lo=0.0,
+          lo_open=True),
+    Field("resistance", JOINTS, "[dc_motor] winding resistance R (required)", "ohm", lo=0.0,
+          lo_open=True),
+    Field("back_emf", JOINTS, "[dc_motor] back-EMF constant K_E (required)", "V*s/rad or V*s/m",
+          lo=0.0),
+    Field("gear_ratio", JOINTS, "[dc_motor] motor turns per joint turn N", default=1.0, lo=0.0,
+          lo_open=True),
+    Field("voltage_limit", JOINTS, "[dc_motor] |u| <= voltage_limit", "V", default=float("inf"),
+          lo=0.0, lo_open=True, allow_inf=True),
+))
+_FILE_FRICTION = Schema("friction", FRICTION_SCHEMA.fields + (
+    Field("source", STRING, "where the numbers come from (documentation only)"),))
+_LOCKED = Field("locked_joints", STRINGS, "joints frozen at home (model reduction)", default=[])
+_HOME = Field("home", NUMBERS, "initial configuration of the full model (before locking); "
+              "default: neutral", "rad or m")
+ROBOT_FILE_SCHEMA = Schema("robot", (
+    Field("name", STRING, "display name; default: the file name"),
+    Field("description", STRING, "free text, not used"),
+    Field("source", STRING, "where the model comes from (documentation only)"),
+    Field("urdf", STRING, "URDF path, relative to this file"),
+    Field("example_robot_data", STRING, "example-robot-data robot name (instead of urdf)"),
+    Field("package_dirs", STRINGS, "mesh folders for package:// URIs, relative to this file; "
+          "default: the URDF's folder"),
+    _LOCKED,
+    _HOME,
+    Field("armature", JOINTS, "reflected rotor inertia added to the joint inertia",
+          "kg*m^2 or kg", lo=0.0),
+    Field("actuator", TABLE, "drive (default: torque drive at the URDF effort limits)",
+          table=ACTUATOR_SCHEMA),
+    Field("friction", TABLE, "exact dry + viscous friction (default: none)",
+          table=_FILE_FRICTION),
+    Field("sensor", TABLE, "position encoder (default: ideal)", table=SENSOR_SCHEMA),
+))
 
 
 # ------------------------------------------------------------------------------ names
@@ -103,18 +172,11 @@ class RobotFile:
 
 
 def read_robot_file(path: str | Path) -> RobotFile:
-    """Read and check a robot TOML; FormatError if unreadable, ConfigError for a bad key."""
-    p = Path(path)
-    spec = load_toml(p, "robot file")
-    unknown = sorted(set(spec) - _TOML_KEYS)
-    if unknown:
-        raise ConfigError(f"{p.name}: key", unknown[0],
-                          f"unknown robot key; allowed: {', '.join(sorted(_TOML_KEYS))}")
+    """Read a robot TOML and check it against :data:`ROBOT_FILE_SCHEMA`; FormatError if
+    unreadable, ConfigError naming ``<file>: <key>`` for a bad key or value."""
+    p = Path(check_field(Field("robot file", STRING, "path"), str(path), "robot file"))
+    spec = validate(ROBOT_FILE_SCHEMA, load_toml(p, "robot file"), f"{p.name}: ")
     fr = dict(spec.get("friction", {}))
-    bad = sorted(set(fr) - _FRICTION_KEYS)
-    if bad:
-        raise ConfigError(f"{p.name}: friction key", bad[0],
-                          f"allowed: {', '.join(sorted(_FRICTION_KEYS))}")
     fr.pop("source", None)
     if ("urdf" in spec) == ("example_robot_data" in spec):
         raise ConfigError(f"{p.name}: source", sorted(set(spec) & {"urdf", "example_robot_data"}),
@@ -215,6 +277,10 @@ def _erd_load(name: str) -> Any:
 
 def _lock_joints(model: pin.Model, visual: Callable[[pin.Model], pin.GeometryModel],
                  locked_joints: Sequence[str], home: Any, source: dict) -> LoadedModel:
+    if home is not None:  # also reached from the Python API (Robot.from_urdf(home=...))
+        check_field(_HOME, home, "home")
+    check_field(_LOCKED, list(locked_joints) if isinstance(locked_joints, tuple) else locked_joints,
+                "locked_joints")
     q_ref = pin.neutral(model) if home is None else np.asarray(home, float)
     if q_ref.shape != (model.nq,):
         raise ConfigError("home", home, f"expected {model.nq} values (full model, before locking)")

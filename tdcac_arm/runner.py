@@ -1,5 +1,10 @@
 """Running scenarios: one run with all its outputs, controller comparisons and parameter sweeps.
 
+Everything is checked before the long work: the controllers of a run, and every
+combination of a sweep's values (one rule for every executor: a bad value is a
+ConfigError before any run, never an error row). A run's output folder is replaced as a
+whole (tdcac_arm.io.output_transaction); JSON is written strictly (no NaN or Infinity).
+
 Sweeps run one process per job by default (``concurrent.futures``), on a
 dask.distributed cluster, or batched (``batch``: runs that differ only in the swept
 controller's gains are stepped together in this process, the ABA of the whole batch on
@@ -14,21 +19,39 @@ from __future__ import annotations
 import csv
 import io
 import itertools
-import json
+import math
+import os
+import re
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from .errors import ConfigError, TdcacError
-from .io import atomic_write_text, ensure_dir
-from .result import Result
+from .io import atomic_write_text, output_transaction, strict_json
+from .result import Result, divergence_info
 from .scenario import Scenario, load_scenario
 
-__all__ = ["run_outputs", "compare", "sweep", "parse_param", "metrics_csv"]
+__all__ = ["run_outputs", "compare", "sweep", "parse_param", "metrics_csv", "check_controllers",
+           "write_json", "RUN_OUTPUTS", "MAX_WORKERS", "MAX_RUNS", "DASK_TIMEOUT"]
+
+# the files `run` writes (glob patterns): a rerun replaces exactly these
+RUN_OUTPUTS = ("result.npz", "result_*.npz", "metrics.json", "metrics.csv", "*.png",
+               "animation.html")
+MAX_WORKERS = 256  # --workers above this is refused; the processes used are also capped at
+#                    the CPU count and the number of runs (results do not depend on it)
+MAX_RUNS = 10_000  # sweep grid size: every combination is validated before any run
+DASK_TIMEOUT = 10.0  # s to connect to a dask scheduler
+_FILE_SAFE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
+
+
+def write_json(path: str | Path, data: Any, indent: int | None = 2) -> Path:
+    """Write ``data`` as strict JSON (no NaN or Infinity: null plus ``null_reasons``), atomically."""
+    return atomic_write_text(path, strict_json(data, indent=indent))
 
 
 def metrics_csv(metrics: dict[str, dict]) -> str:
-    """One row per controller and joint."""
+    """One row per controller and joint (an empty cell where a metric has no value)."""
     buf = io.StringIO()
     cols = ["max_abs_error", "rms_error", "reversal_max_error", "effort_rms",
             "command_total_variation"]
@@ -36,32 +59,59 @@ def metrics_csv(metrics: dict[str, dict]) -> str:
     w.writerow(["controller", "joint", *cols, "diverged"])
     for name, m in metrics.items():
         for i, joint in enumerate(m["joints"]):
-            w.writerow([name, joint, *[repr(float(m[c][i])) for c in cols], m["diverged"]])
+            w.writerow([name, joint, *["" if m[c][i] is None else repr(float(m[c][i]))
+                                       for c in cols], m["diverged"]])
     return buf.getvalue()
+
+
+def check_controllers(sc: Scenario, controllers: Iterable[str] | None) -> list[str]:
+    """The controller keys to run (default: all of the scenario's), checked before any
+    simulation: known to the scenario, each once, usable in a file name."""
+    names = list(sc.controller_names if controllers is None else controllers)
+    if not names:
+        raise ConfigError("--controllers", "", "at least one controller key of the scenario")
+    for name in names:
+        if not isinstance(name, str) or not name.strip():
+            raise ConfigError("--controllers", ",".join(map(str, names)),
+                              "comma-separated controller keys, none empty")
+        sc.controller(name)  # UnknownNameError listing the scenario's keys
+        if not _FILE_SAFE.fullmatch(name):
+            raise ConfigError("controller key", name, "letters, digits, _ . - (at most 100), "
+                              "not starting with . or - (it becomes a file name)")
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ConfigError("--controllers", ",".join(names), f"{dup[0]!r} is given twice")
+    return names
 
 
 def run_outputs(sc: Scenario, out: str | Path, controllers: Iterable[str] | None = None, *,
                 plots: bool = True, animation: bool = True,
                 progress: Callable[[str, float], None] | None = None) -> dict[str, dict]:
     """Run controllers of a scenario and write result.npz (first controller),
-    result_<name>.npz (others), metrics.json, metrics.csv, PNG plots and animation.html."""
-    out = ensure_dir(out)
-    names = list(controllers or sc.controller_names)
+    result_<name>.npz (others), metrics.json, metrics.csv, PNG plots and animation.html.
+
+    The folder ``out`` is replaced as a whole (:func:`tdcac_arm.io.output_transaction`):
+    until the last step it holds the complete old set, then the complete new set, whatever
+    interrupts the run; a second command writing into it meanwhile is refused."""
+    names = check_controllers(sc, controllers)
     results: dict[str, Result] = {}
     metrics: dict[str, dict] = {}
-    for k, name in enumerate(names):
-        cb = (lambda f, name=name: progress(name, f)) if progress else None
-        r = sc.run(name, progress=cb)
-        results[name] = r
-        metrics[name] = r.metrics(settle=sc.settle, window=sc.window).to_dict()
-        r.save(out / ("result.npz" if k == 0 else f"result_{name}.npz"))
-    atomic_write_text(out / "metrics.json", json.dumps(
-        {"scenario": sc.name, "controllers": metrics}, indent=2))
-    atomic_write_text(out / "metrics.csv", metrics_csv(metrics))
-    if plots and sc.outputs.get("plots", True):
-        export_plots(results, out, sc.settle)
-    if animation and sc.outputs.get("animation", True):
-        export_animation(sc.robot, results[names[0]], out / "animation.html")
+    with output_transaction(out, RUN_OUTPUTS) as stage:
+        for k, name in enumerate(names):
+            cb = (lambda f, name=name: progress(name, f)) if progress else None
+            r = sc.run(name, progress=cb)
+            results[name] = r
+            metrics[name] = {**r.metrics(settle=sc.settle, window=sc.window).to_dict(),
+                             **divergence_info(r.diverged)}
+            r.save(stage / ("result.npz" if k == 0 else f"result_{name}.npz"))
+        write_json(stage / "metrics.json", {"scenario": sc.name, "controllers": metrics})
+        if sc.outputs.get("csv", True):
+            atomic_write_text(stage / "metrics.csv", metrics_csv(metrics))
+        drawable = {k: r for k, r in results.items() if len(r.t)}  # a run diverged at t = 0
+        if plots and sc.outputs.get("plots", True) and drawable:  # has nothing to draw
+            export_plots(drawable, stage, sc.settle)
+        if animation and sc.outputs.get("animation", True) and names[0] in drawable:
+            export_animation(sc.robot, results[names[0]], stage / "animation.html")
     return metrics
 
 
@@ -86,30 +136,42 @@ def export_animation(robot: Any, result: Result, path: Path) -> Path:
     return export_animation_html(robot, result, path)
 
 
-def compare(sc: Scenario, controllers: Iterable[str]) -> dict:
-    """The `compare` JSON: per controller, per joint max/RMS error (SI) and divergence."""
+def compare(sc: Scenario, controllers: Iterable[str] | None = None) -> dict:
+    """The `compare` JSON: per controller, per joint max/RMS error (SI) and divergence
+    (every controller key is checked before the first run)."""
+    names = check_controllers(sc, controllers)
     out: dict[str, Any] = {"scenario": sc.name, "joints": sc.robot.joint_names, "controllers": {}}
-    for name in controllers:
+    for name in names:
         out["controllers"][name] = sc.run(name).summary(sc.settle, sc.window,
                                                         extra=("reversal_max_error",))
     return out
 
 
 def parse_param(text: str) -> tuple[str, list[Any]]:
-    """``key=v1,v2,...`` -> (key, [values]); values parsed as numbers where possible."""
+    """``key=v1,v2,...`` -> (key, [values]); values parsed as integers, floats (``inf``
+    allowed, ``nan`` refused), ``true``/``false`` as booleans, anything else as text."""
     if "=" not in text:
         raise ConfigError("--param", text, "expected KEY=V1,V2,... e.g. controllers.tdcac.gamma=10,100")
     key, _, vals = text.partition("=")
+    key = key.strip()
+    if not key:
+        raise ConfigError("--param", text, "expected KEY=V1,V2,... with a non-empty KEY")
     values: list[Any] = []
     for v in vals.split(","):
         v = v.strip()
         if not v:
             raise ConfigError(f"--param {key}", vals, "empty value in the list")
+        if v.lower() in ("true", "false"):
+            values.append(v.lower() == "true")
+            continue
         try:
-            values.append(int(v) if v.lstrip("+-").isdigit() else float(v))
+            x: Any = int(v) if v.lstrip("+-").isdigit() else float(v)
         except ValueError:
-            values.append(v)
-    return key.strip(), values
+            x = v
+        if isinstance(x, float) and math.isnan(x):
+            raise ConfigError(f"--param {key}", v, "a number (not NaN), true/false or a name")
+        values.append(x)
+    return key, values
 
 
 def _job(args: tuple[str, dict, str]) -> dict:
@@ -117,7 +179,7 @@ def _job(args: tuple[str, dict, str]) -> dict:
     try:
         sc = load_scenario(scenario, overrides)
         return {"params": overrides, **sc.run(controller).summary(sc.settle, sc.window)}
-    except TdcacError as exc:
+    except TdcacError as exc:  # a failure while running (validation was done up front)
         return {"params": overrides, "error": str(exc), "diverged": None}
 
 
@@ -135,29 +197,95 @@ def _batch_job(args: tuple[str, list[dict], str, int]) -> list[dict]:
     return [{"params": ov, **row} for ov, row in zip(overrides, rows)]
 
 
-def sweep(scenario: str, params: dict[str, list[Any]], controller: str | None = None, *,
-          executor: str = "process", workers: int = 2, scheduler: str | None = None,
-          progress: Callable[[int, int], None] | None = None) -> dict:
-    """Run the cartesian product of ``params`` (dotted keys) on one controller."""
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ConfigError("--workers", workers, "an integer >= 1")
+def _ignore_interrupts() -> None:
+    """Pool worker initializer: Ctrl-C reaches the whole process group; only the parent
+    handles it (and ends the workers), so no worker prints a traceback."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def check_workers(workers: Any, jobs: int | None = None) -> int:
+    """``workers`` checked (an integer in [1, MAX_WORKERS]) and capped at the CPU count and
+    at ``jobs``: the number of processes or threads actually used."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
+        raise ConfigError("--workers", workers, f"an integer from 1 to {MAX_WORKERS} (the "
+                          f"processes used are capped at the CPU count, {os.cpu_count() or 1})")
+    return max(1, min(workers, os.cpu_count() or 1, jobs or workers))
+
+
+def _check_grid(scenario: str, params: dict[str, list[Any]], controller: str | None,
+                executor: str) -> tuple[Scenario, str, list[tuple[str, dict, str]]]:
+    """Every combination's scenario validated (cheap beside a run) before any run."""
+    if executor not in ("process", "serial", "dask", "batch"):
+        raise ConfigError("--executor", executor, "allowed: process, serial, dask, batch")
+    if not isinstance(params, dict) or not params:
+        raise ConfigError("--param", params, "at least one KEY=V1,V2,...")
+    for k, vals in params.items():
+        if not isinstance(vals, list) or not vals:
+            raise ConfigError(f"--param {k}", vals, "a non-empty list of values")
     sc = load_scenario(scenario)
     controller = controller or sc.controller_names[0]
-    sc.controller(controller)  # fail early on an unknown controller
+    sc.controller(controller)  # an unknown controller fails now
     keys = list(params)
     for k in keys:
-        load_scenario(scenario, {k: params[k][0]})  # fail early on a bad key or value
-    jobs = [(scenario, dict(zip(keys, combo)), controller)
-            for combo in itertools.product(*(params[k] for k in keys))]
+        parts = k.split(".")
+        if parts[0] == "controllers" and len(parts) > 2 and parts[1] != controller:
+            raise ConfigError("--param", k, f"the sweep runs controller {controller!r}, so a "
+                              f"gain of {parts[1]!r} changes nothing; use --controller {parts[1]}")
+    prefix = f"controllers.{controller}."
     if executor == "batch":
-        prefix = f"controllers.{controller}."
         bad = [k for k in keys if not k.startswith(prefix)]
         if bad:
             raise ConfigError("--param", bad[0], f"the batch executor sweeps gains of the swept "
                               f"controller only (keys {prefix}*); use --executor process")
+    size = math.prod(len(params[k]) for k in keys)
+    if size > MAX_RUNS:
+        raise ConfigError("--param", f"{size} combinations", f"at most {MAX_RUNS} runs per sweep")
+    jobs = [(scenario, dict(zip(keys, combo)), controller)
+            for combo in itertools.product(*(params[k] for k in keys))]
+    # gains of the swept controller only (the usual sweep): building that controller is the
+    # whole check and takes microseconds; any other key: the whole scenario, ~5 ms each
+    gains_only = all(k.startswith(prefix) and k.count(".") == 2 for k in keys)
+    for _, overrides, _ in jobs:
+        try:
+            if gains_only:
+                sc.controller(controller, {k[len(prefix):]: v for k, v in overrides.items()})
+            else:
+                load_scenario(scenario, overrides)
+        except TdcacError as exc:
+            raise _with_combo(exc, overrides) from None
+    return sc, controller, jobs
+
+
+def _with_combo(exc: TdcacError, overrides: dict) -> TdcacError:
+    """A ConfigError with the failing combination of swept values named in its message
+    (other errors already name the value)."""
+    if not isinstance(exc, ConfigError):
+        return exc
+    combo = ", ".join(f"{k}={v!r}" for k, v in overrides.items())
+    return type(exc)(exc.field, exc.value, f"{exc.allowed} (sweep combination {combo})")
+
+
+def sweep(scenario: str, params: dict[str, list[Any]], controller: str | None = None, *,
+          executor: str = "process", workers: int = 2, scheduler: str | None = None,
+          progress: Callable[[int, int], None] | None = None,
+          scheduler_timeout: float = DASK_TIMEOUT) -> dict:
+    """Run the cartesian product of ``params`` (dotted keys) on one controller.
+
+    Every combination is validated before the first run, the same for every executor: a
+    bad value is a ConfigError, never an error row. ``workers``: at most that many
+    processes (``process``) or threads (``batch``), capped at the CPU count;
+    ``scheduler_timeout``: s to connect to the dask scheduler."""
+    check_workers(workers)
+    sc, controller, jobs = _check_grid(scenario, params, controller, executor)
+    n_workers = check_workers(workers, len(jobs))
+    keys = list(params)
+    if executor == "batch":
         # one process: the whole batch's ABA runs on `workers` threads (measured faster
         # than a batch per process, whose Python parts then compete for the same cores)
-        rows = _batch_job((scenario, [j[1] for j in jobs], controller, workers))
+        rows = _batch_job((scenario, [j[1] for j in jobs], controller, n_workers))
         if progress:
             progress(len(jobs), len(jobs))
     elif executor == "serial":
@@ -167,23 +295,55 @@ def sweep(scenario: str, params: dict[str, list[Any]], controller: str | None = 
             if progress:
                 progress(i + 1, len(jobs))
     elif executor == "process":
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            rows = []
-            for i, row in enumerate(pool.map(_job, jobs)):
-                rows.append(row)
-                if progress:
-                    progress(i + 1, len(jobs))
-    elif executor == "dask":
-        try:
-            from dask.distributed import Client
-        except ImportError:
-            raise ConfigError("--executor", "dask", "needs dask[distributed]: "
-                              "pip install 'tdcac_arm[dask]'") from None
-        if not scheduler:
-            raise ConfigError("--scheduler", scheduler, "the dask executor needs a scheduler address")
-        with Client(scheduler) as client:
-            rows = client.gather(client.map(_job, jobs, pure=False))
+        rows = _process_pool(jobs, n_workers, progress)
     else:
-        raise ConfigError("--executor", executor, "allowed: process, serial, dask, batch")
+        rows = _dask(jobs, scheduler, scheduler_timeout)
     return {"scenario": sc.name, "controller": controller, "joints": sc.robot.joint_names,
             "params": keys, "runs": rows}
+
+
+def _process_pool(jobs: list, workers: int, progress: Callable[[int, int], None] | None) -> list:
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+    rows = []
+    try:
+        for i, row in enumerate(pool.map(_job, jobs)):
+            rows.append(row)
+            if progress:
+                progress(i + 1, len(jobs))
+    except BrokenProcessPool as exc:  # a worker was killed (out of memory, a signal)
+        raise TdcacError(f"a sweep worker process died ({exc}); rerun with fewer --workers "
+                         "or --executor serial") from None
+    except BaseException:  # Ctrl-C, SIGTERM: do not wait for the running jobs
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.terminate()
+        raise
+    pool.shutdown()
+    return rows
+
+
+def _dask(jobs: list, scheduler: str | None, timeout: float) -> list:
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise ConfigError("--executor", "dask", "needs dask[distributed]: "
+                          "pip install 'tdcac_arm[dask]'") from None
+    if not scheduler or not isinstance(scheduler, str):
+        raise ConfigError("--scheduler", scheduler, "the dask executor needs a scheduler "
+                          "address, e.g. tcp://127.0.0.1:8786")
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or \
+            not 0 < timeout <= 3600:
+        raise ConfigError("--scheduler-timeout", timeout, "seconds in (0, 3600]")
+    try:
+        client = Client(scheduler, timeout=timeout)
+    except (OSError, ValueError, TypeError, TimeoutError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError("--scheduler", scheduler, f"no dask scheduler reachable there within "
+                          f"{timeout:g} s ({msg}); expected e.g. tcp://HOST:8786") from None
+    with client:
+        try:  # a scheduler without workers would leave gather waiting for ever
+            client.wait_for_workers(1, timeout=timeout)
+        except (TimeoutError, OSError):
+            raise ConfigError("--scheduler", scheduler, f"the scheduler has no worker after "
+                              f"{timeout:g} s; start one (dask worker {scheduler})") from None
+        return client.gather(client.map(_job, jobs, pure=False))

@@ -1,8 +1,10 @@
 """Scenario files (TOML): robot, controllers, trajectory, loop settings, payload, outputs.
 
-A scenario is parsed into a validated :class:`Scenario`; every unknown key or bad value
-raises a ConfigError naming the dotted key and the value. Bundled scenarios live in
-``scenarios/<name>.toml`` and are found by name. Example::
+A scenario is checked against :data:`SCENARIO_SCHEMA` (every key: type, range, default,
+unit; the reference is docs/scenarios.md, generated from it) and the checks across keys of
+:data:`SAMPLE_LIMITS`, then parsed into a :class:`Scenario`; every unknown key or bad value
+raises a ConfigError naming the dotted key and the value, before anything runs. Bundled
+scenarios live in ``scenarios/<name>.toml`` and are found by name. Example::
 
     name = "ur5_reversals"
     duration = 10.0          # s
@@ -22,6 +24,8 @@ raises a ConfigError naming the dotted key and the value. Bundled scenarios live
 from __future__ import annotations
 
 import copy
+import inspect
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,16 +38,132 @@ from .errors import ConfigError, UnknownNameError
 from .io import load_toml
 from .result import Result
 from .robot import Robot
+from .robot_loading import ACTUATOR_SCHEMA, FRICTION_SCHEMA, SENSOR_SCHEMA
+from .schema import (BOOLEAN, IDENTIFIER, INTEGER, JOINTS, NAME_OR_TABLE, NUMBER, NUMBERS,
+                     STRING, TABLE, TABLES, Field, Schema, check_field, num, validate)
 from .simulation import SimOptions, simulate
-from .trajectory import Trajectory, check_within_limits, load_trajectory, trajectory_from_dict
+from .trajectory import (TRAJECTORY_SCHEMA, Trajectory, check_below_nyquist, check_within_limits,
+                         load_trajectory, trajectory_from_dict)
 
-__all__ = ["Scenario", "load_scenario", "scenario_from_dict", "apply_override", "bundled_scenarios"]
+__all__ = ["Scenario", "load_scenario", "scenario_from_dict", "apply_override", "bundled_scenarios",
+           "SCENARIO_SCHEMA", "CONTROLLER_SCHEMA", "MAX_SAMPLES", "MAX_PLANT_STEPS"]
 
-_TOP = {"name", "description", "robot", "trajectory", "controllers", "duration", "period",
-        "substeps", "seed", "payload", "payload_com", "sensor", "settle", "window", "outputs",
-        "friction", "error_bound", "tuning_target", "velocity_cutoff", "acceleration_cutoff"}
-_ROBOT = {"name", "armature", "friction", "sensor", "actuator"}
-_OUTPUTS = {"plots", "animation", "csv"}
+# Caps on one run, refused when the scenario is loaded (why: SAMPLE_LIMITS; the speeds are
+# the long run of docs/robustness.md, 3.6e6 samples of 10 substeps in 600 s).
+MAX_SAMPLES = 10**8
+MAX_PLANT_STEPS = 10**9
+SAMPLE_LIMITS = (  # the checks across keys, as documented in docs/scenarios.md
+    "`duration` is a whole number of periods (the error names the nearest valid durations).",
+    f"`duration / period` is at most {num(MAX_SAMPLES)} samples and `duration / period * "
+    f"substeps` at most {num(MAX_PLANT_STEPS)} plant steps: about 5 h of wall time each (the "
+    "1-DOF motor runs ~6,000 samples/s with 10 substeps), and a scenario run logs every sample "
+    "(80 bytes per joint and sample). Longer runs: `simulate(..., log_every=k)` from Python.",
+    "`settle` is below `duration`; `sensor.delay` is below the number of samples.",
+    "The trajectory's highest frequency (`frequency_hz`, or 1 / `duration` of a quintic) is "
+    "below the Nyquist frequency 1 / (2 `period`); the trajectory stays inside the joint limits.",
+    f"Controller keys become file names (`result_<key>.npz`): they match `{IDENTIFIER}` (a "
+    "letter or `_`, then letters, digits, `_` or `-`; at most 64 characters).",
+)
+
+# Gain docs and units ("cmd" is the command unit: N*m, N or V); "type.gain" before "gain".
+_GAINS: dict[str, tuple[str, str]] = {
+    "mbar": ('M_bar, the constant inertia estimate of the TDE (eq. 9); "auto": '
+             "tuning.suggest_mbar on the nominal robot", "cmd*s^2/rad or cmd*s^2/m"),
+    "kp": ("K_P of the desired error dynamics", "1/s^2"),
+    "kd": ("K_D of the desired error dynamics", "1/s"),
+    "gamma": ("adaptation gain of the compensator (eqs. 18-19)", "rad/s"),
+    "K": ("switching gain K of K sat(s / phi)", "rad/s^2 or m/s^2"),
+    "phi": ("boundary layer phi of K sat(s / phi)", "rad/s or m/s"),
+    "Gamma": ("ideal-velocity-feedback gain", "1/s"),
+    "pid.kp": ("proportional gain", "cmd/rad or cmd/m"),
+    "pid.ki": ("integral gain", "cmd/(rad*s) or cmd/(m*s)"),
+    "pid.kd": ("derivative gain", "cmd*s/rad or cmd*s/m"),
+    "friction_compensation": ("add the model's kinetic friction at the reference velocity", ""),
+}
+_POSITIVE_GAINS = {"mbar", "phi"}  # > 0; the other known gains >= 0
+
+
+def _controller_fields(kind: str, cls: type) -> tuple[Field, ...]:
+    """The keys of a [controllers.<key>] table of this type, from its constructor's keywords."""
+    fields: list[Field] = []
+    for p in inspect.signature(cls).parameters.values():
+        if p.kind is not p.KEYWORD_ONLY:
+            continue
+        if p.name == "model_robot":  # built by the scenario from `model`
+            fields.append(Field("model", STRING, "the controller's model: the nominal robot or "
+                                "the exact plant (payload included)", default="nominal",
+                                choices=("nominal", "exact")))
+            continue
+        known = _GAINS.get(f"{kind}.{p.name}") or _GAINS.get(p.name)
+        doc, unit = known or (f"gain of {cls.__name__}", "")
+        default = None if p.default is p.empty else p.default
+        if isinstance(default, bool):
+            fields.append(Field(p.name, BOOLEAN, doc, default=default))
+            continue
+        fields.append(Field(p.name, JOINTS, doc, unit, default=default,
+                            required=p.default is p.empty, lo=0.0 if known else None,
+                            lo_open=p.name in _POSITIVE_GAINS,
+                            special=("auto",) if p.name == "mbar" else ()))
+        if p.name == "mbar":
+            fields.append(Field("mbar_scale", NUMBER, 'factor on mbar = "auto" (only with it)',
+                                default=1.0, lo=0.0, lo_open=True, hi=1e6))
+    return tuple(fields)
+
+
+CONTROLLER_SCHEMA = Schema("controller", (
+    Field("type", STRING, "controller type; default: the table's key", choices=tuple(CONTROLLERS)),
+), tag="type", tag_from_key=True, tag_what="controller type",
+    variants={k: _controller_fields(k, c) for k, c in CONTROLLERS.items()})
+_ROBOT_TABLE = Schema("robot", (
+    Field("name", STRING, "robot name or path (as `robot = ...`)", required=True),
+    Field("armature", JOINTS, "reflected rotor inertia, replaces the robot file's",
+          "kg*m^2 or kg", lo=0.0),
+    Field("friction", TABLE, "updates the robot's friction", table=FRICTION_SCHEMA),
+    Field("sensor", TABLE, "updates the robot's sensor", table=SENSOR_SCHEMA),
+    Field("actuator", TABLE, "updates the robot's drive (same type) or replaces it",
+          table=ACTUATOR_SCHEMA),
+))
+SCENARIO_SCHEMA = Schema("scenario", (
+    Field("name", STRING, "display name; default: the file name"),
+    Field("description", STRING, "free text, not used"),
+    Field("robot", NAME_OR_TABLE, "bundled or example-robot-data robot, a .urdf/.toml path, or "
+          "a table", required=True, table=_ROBOT_TABLE),
+    Field("trajectory", NAME_OR_TABLE, "a name in trajectories/, a .toml path, or an inline "
+          "table with `type`", required=True, table=TRAJECTORY_SCHEMA),
+    Field("controllers", TABLES, "[controllers.<key>] tables of gains; keys become file names",
+          required=True, pattern=IDENTIFIER, table=CONTROLLER_SCHEMA),
+    Field("duration", NUMBER, "simulated time, a whole number of periods", "s", default=10.0,
+          lo=0.0, lo_open=True, hi=1e7),
+    Field("period", NUMBER, "controller period L", "s", default=1e-3, lo=1e-6, hi=1.0),
+    Field("substeps", INTEGER, "plant steps per period (dt = period / substeps)", default=10,
+          lo=1, hi=100_000),
+    Field("seed", INTEGER, "seed of the sensor noise", default=0, lo=0, hi=2**63 - 1),
+    Field("payload", NUMBER, "point mass at the flange, unknown to the controllers", "kg",
+          default=0.0, lo=0.0, hi=1e4),
+    Field("payload_com", NUMBERS, "payload position in the last joint's frame", "m",
+          default=[0.0, 0.0, 0.0], size=3, lo=-100.0, hi=100.0),
+    Field("sensor", TABLE, "updates the robot's sensor (after robot.sensor)", table=SENSOR_SCHEMA),
+    Field("settle", NUMBER, "metrics ignore t < settle; below duration", "s", default=0.0,
+          lo=0.0, hi=1e7),
+    Field("window", NUMBER, "reversal errors within this time of a velocity reversal", "s",
+          default=0.1, lo=0.0, lo_open=True, hi=1e7),
+    Field("outputs", TABLE, "optional files of `tdcac-arm run` (result*.npz, metrics.json: always)",
+          table=Schema("outputs", (
+              Field("plots", BOOLEAN, "PNG plots", default=True),
+              Field("animation", BOOLEAN, "animation.html", default=True),
+              Field("csv", BOOLEAN, "metrics.csv", default=True)))),
+    Field("friction", BOOLEAN, "false runs the plant without friction", default=True),
+    Field("error_bound", NUMBER, "|error| beyond this on any joint counts as divergence",
+          "rad or m", default=1.0, lo=0.0, lo_open=True),
+    Field("tuning_target", NUMBER, 'Hsia margin aimed at by mbar = "auto"', default=0.9,
+          lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+    Field("velocity_cutoff", NUMBER, "first-order low-pass on the estimated velocity; "
+          "default: none", "rad/s", lo=0.0, lo_open=True),
+    Field("acceleration_cutoff", NUMBER, "first-order low-pass on the estimated acceleration; "
+          "default: none", "rad/s", lo=0.0, lo_open=True),
+))
+_DEFAULTS = {f.name: f.default for f in SCENARIO_SCHEMA.fields}
+_TOP = set(_DEFAULTS)
 
 
 _MBAR_CACHE: dict[tuple[str, float], np.ndarray] = {}
@@ -99,9 +219,9 @@ class Scenario:
         if name not in self.controller_specs:
             raise UnknownNameError(f"controller of scenario {self.name}", name, self.controller_specs)
         gains = {**self.controller_specs[name], **(gains_override or {})}
+        if gains_override:  # e.g. sweep values: the same checks as the file's
+            gains = validate(CONTROLLER_SCHEMA, gains, f"controllers.{name}.", key=name)
         kind = gains.pop("type", name)
-        if kind not in CONTROLLERS:
-            raise UnknownNameError("controller", kind, CONTROLLERS)
         if gains.get("mbar") == "auto":
             gains["mbar"] = self.auto_mbar() * float(gains.pop("mbar_scale", 1.0))
         elif "mbar_scale" in gains:
@@ -128,87 +248,69 @@ class Scenario:
         return r
 
 
-def _check_keys(d: dict, allowed: set[str], where: str) -> None:
-    for k in d:
-        if k not in allowed:
-            raise ConfigError(f"{where}{k}", d[k], f"unknown key; allowed: {', '.join(sorted(allowed))}")
+def _check_samples(duration: float, opts: SimOptions, settle: float, delay: int) -> None:
+    """The checks across keys of :data:`SAMPLE_LIMITS` that concern time."""
+    L = opts.period
+    exact = duration / L
+    if exact > MAX_SAMPLES:
+        raise ConfigError("duration", duration, f"gives {exact:.3g} samples at period = {L:g} s; "
+                          f"at most {num(MAX_SAMPLES)} samples per run (about 5 h of wall time, "
+                          "80 bytes of log per joint and sample)")
+    k = round(exact)
+    if k < 1 or abs(exact - k) > 1e-9 * k:  # 1e-9: rounding of e.g. 8.0 / 0.001
+        near = sorted({m for m in (math.floor(exact), math.ceil(exact)) if m >= 1})
+        raise ConfigError("duration", duration, f"must be a whole number of periods (period = "
+                          f"{L:g} s; this is {exact:.6g} periods); nearest valid durations: "
+                          + ", ".join(f"{m * L:.12g}" for m in near) + " s")
+    if k * opts.substeps > MAX_PLANT_STEPS:
+        raise ConfigError("substeps", opts.substeps, f"duration / period * substeps = "
+                          f"{k * opts.substeps:.3g} plant steps; at most {num(MAX_PLANT_STEPS)} "
+                          "per run (about 5 h of wall time)")
+    if settle >= duration:
+        raise ConfigError("settle", settle, f"must be below duration = {duration:g} s (the "
+                          "metrics use the samples after settle)")
+    if delay >= k:
+        raise ConfigError("sensor.delay", delay, f"must be below the {k} samples of the run "
+                          "(the controller would never see the robot move)")
 
 
 def scenario_from_dict(spec: dict, name: str = "scenario") -> Scenario:
-    """Validate a scenario dict (as read from TOML)."""
+    """Validate a scenario dict (as read from TOML) against :data:`SCENARIO_SCHEMA` and the
+    checks across keys (:data:`SAMPLE_LIMITS`), then build the robot, trajectory and every
+    controller once, so that nothing fails after simulating has started."""
+    s = validate(SCENARIO_SCHEMA, spec)
     spec = copy.deepcopy(spec)
-    _check_keys(spec, _TOP, "")
-    name = str(spec.get("name", name))
-    rspec = spec.get("robot")
-    if rspec is None:
-        raise ConfigError("robot", None, "a scenario needs a robot (a name, a path or a table)")
-    if isinstance(rspec, str):
-        rspec = {"name": rspec}
-    if not isinstance(rspec, dict):
-        raise ConfigError("robot", rspec, "a robot name or a table")
-    _check_keys(rspec, _ROBOT, "robot.")
-    if "name" not in rspec:
-        raise ConfigError("robot.name", None, "the robot table needs a name")
+
+    def get(key: str) -> Any:
+        return s.get(key, _DEFAULTS[key])
+
+    name = s.get("name", name)
+    rspec = s["robot"] if isinstance(s["robot"], dict) else {"name": s["robot"]}
     nominal = Robot.load(rspec["name"])
     overrides = {k: rspec[k] for k in ("armature", "friction", "actuator") if k in rspec}
-    for where, table in (("robot.sensor", rspec.get("sensor", {})),
-                         ("sensor", spec.get("sensor", {})), ("outputs", spec.get("outputs", {}))):
-        if not isinstance(table, dict):
-            raise ConfigError(where, table, "a table")
     enc = dict(rspec.get("sensor", {}))
-    enc.update(spec.get("sensor", {}))
+    enc.update(s.get("sensor", {}))
     if enc:
         overrides["encoder"] = enc
     try:
         nominal = nominal.with_params(**overrides) if overrides else nominal
     except ConfigError as exc:
         raise ConfigError(f"robot.{exc.field}", exc.value, exc.allowed) from None
-    payload = spec.get("payload", 0.0)
-    try:
-        robot = nominal.with_params(payload=payload, payload_com=spec.get("payload_com", (0, 0, 0)))
-    except ConfigError as exc:
-        raise ConfigError(exc.field, exc.value, exc.allowed) from None
-    tspec = spec.get("trajectory")
-    if tspec is None:
-        raise ConfigError("trajectory", None, "a scenario needs a trajectory (a name or a table)")
+    robot = nominal.with_params(payload=get("payload"), payload_com=get("payload_com"))
+    tspec = s["trajectory"]
     traj = (load_trajectory(tspec, robot.n) if isinstance(tspec, str)
-            else trajectory_from_dict(tspec, robot.n) if isinstance(tspec, dict)
-            else None)
-    if traj is None:
-        raise ConfigError("trajectory", tspec, "a trajectory name or a table with `type`")
+            else trajectory_from_dict(tspec, robot.n))
     check_within_limits(traj, robot.lower, robot.upper, robot.joint_names)
-    ctls = spec.get("controllers")
-    if not isinstance(ctls, dict) or not ctls:
-        raise ConfigError("controllers", ctls, "a table of at least one controller, e.g. "
-                          "[controllers.tdcac] with its gains")
-    for key, gains in ctls.items():
-        if not isinstance(gains, dict):
-            raise ConfigError(f"controllers.{key}", gains, "a table of gains")
-        kind = gains.get("type", key)
-        if kind not in CONTROLLERS:
-            raise UnknownNameError("controller", str(kind), CONTROLLERS)
-    if not isinstance(spec.get("friction", True), bool):
-        raise ConfigError("friction", spec["friction"], "true or false (run without friction)")
-    try:
-        opts = SimOptions(period=spec.get("period", 1e-3), substeps=spec.get("substeps", 10),
-                          seed=spec.get("seed", 0), error_bound=spec.get("error_bound", 1.0),
-                          friction=spec.get("friction", True),
-                          velocity_cutoff=spec.get("velocity_cutoff"),
-                          acceleration_cutoff=spec.get("acceleration_cutoff"))
-    except ConfigError as exc:
-        raise ConfigError(exc.field, exc.value, exc.allowed) from None
-    from ._params import positive_float
-
-    duration = positive_float("duration", spec.get("duration", 10.0))
-    settle = positive_float("settle", spec.get("settle", 0.0), strict=False)
-    window = positive_float("window", spec.get("window", 0.1))
-    outputs = dict(spec.get("outputs", {}))
-    _check_keys(outputs, _OUTPUTS, "outputs.")
-    target = spec.get("tuning_target", 0.9)
-    if not isinstance(target, (int, float)) or not 0 < target < 1:
-        raise ConfigError("tuning_target", target, "a number in (0, 1)")
-    sc = Scenario(name, spec, robot, nominal, traj, dict(ctls), duration, opts, settle, window,
-                  outputs, float(target))
+    ctls = s["controllers"]
+    opts = SimOptions(period=get("period"), substeps=get("substeps"), seed=get("seed"),
+                      error_bound=get("error_bound"), friction=get("friction"),
+                      velocity_cutoff=get("velocity_cutoff"),
+                      acceleration_cutoff=get("acceleration_cutoff"))
+    duration, settle = float(get("duration")), float(get("settle"))
+    _check_samples(duration, opts, settle, robot.encoder.delay)
+    check_below_nyquist(traj, opts.period)
+    sc = Scenario(name, spec, robot, nominal, traj, dict(ctls), duration, opts, settle,
+                  float(get("window")), dict(s.get("outputs", {})), float(get("tuning_target")))
     for key in ctls:  # build every controller once so bad gains fail now, not mid-run
         sc.controller(key)
     return sc
@@ -216,7 +318,8 @@ def scenario_from_dict(spec: dict, name: str = "scenario") -> Scenario:
 
 def load_scenario(name: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
     """A bundled scenario by name or a TOML path, with optional dotted-key overrides."""
-    s = str(name)
+    s = check_field(Field("scenario", STRING, "name or path"),
+                    str(name) if isinstance(name, Path) else name, "scenario")
     if s in bundled_scenarios():
         path = data_dir("scenarios") / f"{s}.toml"
     elif s.endswith(".toml") or Path(s).exists():

@@ -25,7 +25,9 @@ import numpy as np
 from ._params import per_joint, positive_float
 from .errors import ConfigError
 
-__all__ = ["Encoder", "DifferenceEstimator"]
+__all__ = ["Encoder", "DifferenceEstimator", "MAX_DELAY"]
+
+MAX_DELAY = 10**6  # samples (1000 s at 1 kHz); the delay line is a deque of that many readings
 
 
 @dataclass(frozen=True)
@@ -52,8 +54,9 @@ class Encoder:
         """Validated encoder: resolution and noise_std per joint (rad or m, scalars
         broadcast), delay in whole controller samples."""
         if isinstance(delay, bool) or not isinstance(delay, (int, float, np.integer)) \
-                or not float(delay).is_integer() or delay < 0:
-            raise ConfigError("sensor.delay", delay, "an integer number of samples >= 0")
+                or not float(delay).is_integer() or not 0 <= delay <= MAX_DELAY:
+            raise ConfigError("sensor.delay", delay, "an integer number of samples, 0 to "
+                              f"{MAX_DELAY} (the delay line holds one reading per sample)")
         return cls(per_joint("sensor.resolution", resolution, n, min_value=0.0),
                    per_joint("sensor.noise_std", noise_std, n, min_value=0.0), int(delay))
 

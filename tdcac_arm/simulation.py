@@ -13,6 +13,12 @@ Logged per sample (arrays of shape (N, n)): the true state at t_k, the reference
 the requested and the applied command, the joint torque applied by the drive
 (gain u - back-EMF, averaged over the period), the friction torque (averaged),
 and the controller's internal signals (H_hat, eps_hat).
+
+:func:`simulate` checks its input once, before the loop (the loop itself only adds what is
+free): argument types and joint counts, a whole number of periods, a reference below the
+Nyquist frequency and inside the joint limits, q0, and the disturbance's first value. A run
+whose logged position leaves the joint limits has diverged there (the plant models no
+limit stops).
 """
 
 from __future__ import annotations
@@ -26,13 +32,16 @@ import numpy as np
 from ._params import positive_float, positive_int
 from .controllers.base import Controller, Observation
 from .errors import ConfigError, DivergenceError
-from .plant import Plant
+from .checks import (check_inside_limits, check_reference_block, left_limits, limits_reason,
+                     whole_periods)
+from .plant import Plant, joint_array
 from .result import Result
 from .robot import Robot
 from .sensors import DifferenceEstimator, Encoder
-from .trajectory import Trajectory
+from .trajectory import Trajectory, check_below_nyquist, check_within_limits
 
-__all__ = ["simulate", "SimOptions", "SampledLoop", "options_with", "divergence_reason"]
+__all__ = ["simulate", "SimOptions", "SampledLoop", "options_with", "divergence_reason",
+           "limits_reason"]
 
 
 @dataclass(frozen=True)
@@ -65,6 +74,8 @@ class SimOptions:
             raise ConfigError("substeps", self.substeps, "must be <= 100000")
         positive_int("log_every", self.log_every)
         positive_float("error_bound", self.error_bound)
+        if not isinstance(self.friction, (bool, np.bool_)):
+            raise ConfigError("friction", self.friction, "True or False")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
                 or self.seed < 0:
             raise ConfigError("seed", self.seed, "an integer >= 0")
@@ -76,6 +87,9 @@ class SimOptions:
 def options_with(options: SimOptions | None, overrides: dict[str, Any]) -> SimOptions:
     """``options`` (default SimOptions()) with some fields replaced; ConfigError for an
     unknown field."""
+    if options is not None and not isinstance(options, SimOptions):
+        raise ConfigError("options", type(options).__name__,
+                          "a SimOptions (or keyword arguments such as period=...)")
     opts = options or SimOptions()
     unknown = sorted(set(overrides) - set(opts.__dict__))
     if unknown:
@@ -85,8 +99,8 @@ def options_with(options: SimOptions | None, overrides: dict[str, Any]) -> SimOp
 
 
 def divergence_reason(e: np.ndarray, u: np.ndarray, bound: float) -> tuple[int, str]:
-    """(joint index, reason) for one run whose error left ``bound`` or whose command is not
-    finite."""
+    """(joint index, reason) for one run whose error left ``bound`` or whose command (or the
+    torque it gives) is not finite."""
     joint = int(np.argmax(~np.isfinite(e) | (np.abs(e) > bound) | ~np.isfinite(u)))
     if not np.isfinite(u).all() or not np.isfinite(e).all():
         return joint, "non-finite command or state"
@@ -112,6 +126,9 @@ class SampledLoop:
         self.period, self.steps, self.error_bound = opts.period, steps, opts.error_bound
         self.actuator = robot.actuator
         self._limited = bool(np.isfinite(self.actuator.limit).any())
+        if encoder.delay >= steps:
+            raise ConfigError("sensor.delay", encoder.delay, f"must be below the {steps} samples "
+                              "of the run (the controller would never see the robot move)")
         first = encoder.read(q_start, rng)
         self._pending: deque[np.ndarray] = deque([first] * encoder.delay)  # delay line
         self.estimator = DifferenceEstimator(opts.period, first, opts.velocity_cutoff,
@@ -120,6 +137,7 @@ class SampledLoop:
         self.u_prev = np.zeros_like(first)  # applied command of the previous period
         self._ref: tuple[np.ndarray, np.ndarray, np.ndarray] = trajectory.sample(
             (np.arange(0, min(_REF_BLOCK, steps)) * opts.period)[:, None])
+        check_reference_block(self._ref, min(_REF_BLOCK, steps), robot, 0, opts.period)
 
     def sample(self, k: int, q_true: np.ndarray) -> tuple[float, np.ndarray, np.ndarray,
                                                             np.ndarray, np.ndarray, np.ndarray]:
@@ -143,8 +161,8 @@ class SampledLoop:
         return t, q_d, qdot_d, u, u_app, q_d - q_true
 
     def within_bounds(self, abs_e: np.ndarray, u: np.ndarray) -> Any:
-        """Per run: every |e| within the error bound and every command finite (a bool for
-        one run, a (B,) array for a batch)."""
+        """Per run: every |e| within the error bound and every command ``u`` (or the torque
+        it gives) finite (a bool for one run, a (B,) array for a batch)."""
         return (abs_e.max(axis=-1) <= self.error_bound) & np.isfinite(u).all(axis=-1)
 
 
@@ -171,28 +189,26 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
             sample and held over the period like the command.
     """
     opts = options_with(options, kw)
-    duration = positive_float("duration", duration)
     if on_divergence not in ("raise", "return"):
         raise ConfigError("on_divergence", on_divergence, "allowed: raise, return")
-    n = robot.n
-    if trajectory.n != n:
-        raise ConfigError("trajectory joints", trajectory.n, f"robot {robot.name} has {n} joints")
-    if controller.n != n:
-        raise ConfigError("controller joints", controller.n, f"robot {robot.name} has {n} joints")
+    steps = _check_run(robot, controller, trajectory, duration, opts, encoder, progress)
+    n, L, sub = robot.n, opts.period, opts.substeps
+    duration = float(duration)  # checked by _check_run
     enc = encoder or robot.encoder
-    L, sub = opts.period, opts.substeps
-    steps = int(round(duration / L))
-    if not 1 <= steps <= 10**10:
-        raise ConfigError("duration / L", (duration, L), "must give between 1 and 1e10 samples")
     keep_bytes = 10 * 8 * n * ((steps + opts.log_every - 1) // opts.log_every)
     if keep_bytes > 16 * 2**30:
         raise ConfigError("log_every", opts.log_every, f"the log would take {keep_bytes / 2**30:.0f} "
                           "GiB; raise log_every (decimated logging) for such a long run")
     plant = Plant(robot, L / sub, friction=opts.friction)
-    qd0 = trajectory.sample(0.0)[0]
-    plant.reset(q=qd0 if q0 is None else np.asarray(q0, float))
+    if q0 is None:
+        q_start = joint_array("trajectory q_d(0)", trajectory.sample(0.0)[0], (n,), "rad or m")
+    else:
+        q_start = joint_array("q0", q0, (n,), "rad or m")
+        check_inside_limits("q0", q_start, robot)
+    plant.reset(q=q_start)
     act = robot.actuator
     state = plant.state
+    w: Any = _first_disturbance(disturbance, n)
     loop = SampledLoop(robot, controller, trajectory, steps, opts, enc, state.q,
                        np.random.default_rng(opts.seed))
 
@@ -213,10 +229,16 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
         t, q_d, qdot_d, u, u_app, e = loop.sample(k, q_true)
         tau = act.gain * u_app
         if disturbance is not None:
-            tau = tau + np.asarray(disturbance(t), float)
+            if k:  # w(0) was checked before the loop; the shape check costs ~0.1 us
+                w = _disturbance_at(disturbance, t, n)
+            tau = tau + w
         ae = np.abs(e)
-        if not loop.within_bounds(ae, u):
-            joint, reason = divergence_reason(e, u, opts.error_bound)
+        # tau, not u: finite exactly when the command and the disturbance are (no extra cost)
+        if not loop.within_bounds(ae, tau):
+            if np.isfinite(u).all() and disturbance is not None and not np.isfinite(w).all():
+                raise ConfigError("disturbance", w.tolist(), f"finite values at every sample "
+                                  f"(here t = {t:g} s), N*m or N")
+            joint, reason = divergence_reason(e, tau, opts.error_bound)
             diverged = DivergenceError(t, robot.joint_names[joint], reason, last_good)
             break
         last_good = q_true.copy()
@@ -233,7 +255,7 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
             log["applied_command"][j] = u_app
             for name in controller.signal_names:
                 sig[name][j] = controller.signals[name]
-        fsum, vsum = plant.hold(tau, sub)
+        fsum, vsum = plant._hold(tau, sub)  # checked once above: no per-sample cost
         if log_now:
             log["friction_torque"][j] = fsum / sub
             log["applied_torque"][j] = act.torque_of(u_app, vsum / sub)
@@ -241,6 +263,12 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
         loop.u_prev = u_app
         if progress is not None and k % tick == 0:
             progress(k / steps)
+    samples = k + (diverged is None)
+    left = left_limits(t_log[:j], log["q"][:j], robot, q_start)
+    if left is not None:  # earlier than any divergence the loop found: the run ends there
+        j, diverged = left
+        e_kept = np.abs(log["q_ref"][:j] - log["q"][:j])
+        err_max, err_sq, samples = e_kept.max(axis=0, initial=0.0), (e_kept**2).sum(axis=0), j
     if diverged is not None and on_divergence == "raise":
         raise diverged
     if progress is not None:
@@ -250,9 +278,87 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
         "trajectory": trajectory.to_dict(), "duration": duration,
         "options": dict(opts.__dict__),
         "encoder": enc.to_dict(), "command_unit": act.unit,
-        "all_samples": {"samples": k + (diverged is None), "max_abs_error": err_max.tolist(),
-                        "rms_error": np.sqrt(err_sq / max(1, k + (diverged is None))).tolist()},
+        "all_samples": {"samples": samples, "max_abs_error": err_max.tolist(),
+                        "rms_error": np.sqrt(err_sq / max(1, samples)).tolist()},
     }
     return Result(t=t_log[:j], **{k2: v[:j] for k2, v in log.items()},
                   signals={k2: v[:j] for k2, v in sig.items()}, joint_names=robot.joint_names,
                   metadata=meta, diverged=diverged)
+
+
+def _check_run(robot: Robot, controller: Controller, trajectory: Trajectory, duration: Any,
+               opts: SimOptions, encoder: Encoder | None, progress: Any) -> int:
+    """Everything :func:`simulate` checks once before its loop; returns the number of samples.
+
+    The arguments' types and joint counts, ``duration`` (a whole number >= 1 of controller
+    periods, at most 1e10), and the reference: below the Nyquist frequency 1/(2 L), its
+    samples finite and of shape (n,), and inside the joint limits -- from its ``bounds()``
+    when it has one, otherwise by sampling it at every controller time, in blocks.
+    """
+    for what, obj, typ, example in (("robot", robot, Robot, "Robot.load(name)"),
+                                    ("controller", controller, Controller, "TDC(n, mbar=...)"),
+                                    ("encoder", encoder, (Encoder, type(None)), "Encoder.create(n)")):
+        if not isinstance(obj, typ):
+            raise ConfigError(what, type(obj).__name__, f"expected a {example}")
+    if encoder is not None and encoder.resolution.shape != (robot.n,):
+        raise ConfigError("encoder joints", encoder.resolution.shape[0],
+                          f"robot {robot.name} has {robot.n} joints")
+    if progress is not None and not callable(progress):
+        raise ConfigError("progress", type(progress).__name__, "a function of the fraction done")
+    n = robot.n
+    if not (callable(getattr(trajectory, "sample", None)) and hasattr(trajectory, "n")
+            and callable(getattr(trajectory, "to_dict", None))):
+        raise ConfigError("trajectory", type(trajectory).__name__,
+                          "a Trajectory (n, sample(t), to_dict()), e.g. load_trajectory(name, n)")
+    if trajectory.n != n:
+        raise ConfigError("trajectory joints", trajectory.n, f"robot {robot.name} has {n} joints")
+    if controller.n != n:
+        raise ConfigError("controller joints", controller.n, f"robot {robot.name} has {n} joints")
+    L = opts.period
+    steps = whole_periods(duration, L)
+    check_below_nyquist(trajectory, L)
+    if hasattr(trajectory, "bounds"):
+        check_reference_block(trajectory.sample(np.zeros((1, 1))), 1, robot, 0, L)
+        check_within_limits(trajectory, robot.lower, robot.upper, robot.joint_names)
+        return steps
+    for k in range(0, steps, _REF_BLOCK):  # the loop's own sample times and blocks
+        count = min(_REF_BLOCK, steps - k)
+        block = trajectory.sample((np.arange(k, k + count) * L)[:, None])
+        check_reference_block(block, count, robot, k, L)
+        outside = ((block[0] < robot.lower) | (block[0] > robot.upper)).any(axis=1)
+        if outside.any():
+            r = int(np.argmax(outside))
+            check_inside_limits(f"trajectory at t = {(k + r) * L:g} s", block[0][r], robot)
+    return steps
+
+
+
+
+
+
+
+
+
+
+
+
+def _first_disturbance(disturbance: Any, n: int) -> np.ndarray | None:
+    """w(0) of a disturbance, checked (shape (n,), finite numbers), or None without one."""
+    if disturbance is None:
+        return None
+    if not callable(disturbance):
+        raise ConfigError("disturbance", type(disturbance).__name__,
+                          "a function of t (s) returning n joint torques, N*m or N")
+    return joint_array("disturbance", disturbance(0.0), (n,), "N*m or N")
+
+
+def _disturbance_at(disturbance: Callable[[float], Any], t: float, n: int) -> np.ndarray:
+    """w(t) as a float array, with the one check that is free per sample: its shape."""
+    raw = disturbance(t)
+    try:
+        w = np.asarray(raw, float)
+    except (TypeError, ValueError):
+        w = None
+    if w is None or w.shape != (n,):  # joint_array raises the typed error
+        return joint_array(f"disturbance (at t = {t:g} s)", raw, (n,), "N*m or N")
+    return w

@@ -1,21 +1,29 @@
 """Reference trajectories q_d(t), qdot_d(t), qddot_d(t), vectorised over joints.
 
-Bundled definitions live in trajectories/*.toml and are found by name.
+Bundled definitions live in trajectories/*.toml and are found by name; the keys of a
+trajectory file (or a scenario's inline ``[trajectory]`` table) are :data:`TRAJECTORY_SCHEMA`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
 from ._data import bundled_names, data_dir
 from ._params import call_with_keywords, per_joint, positive_float
 from .errors import ConfigError, UnknownNameError
+from .io import load_toml
+from .schema import JOINTS, NUMBER, STRING, Field, Schema, check_field, validate
 
-__all__ = ["Trajectory", "DecayingSine", "Quintic", "load_trajectory", "trajectory_from_dict"]
+__all__ = ["Trajectory", "DecayingSine", "Quintic", "load_trajectory", "trajectory_from_dict",
+           "check_within_limits", "check_below_nyquist", "TRAJECTORY_SCHEMA"]
+
+_MAX_POSITION = 1e6  # rad or m: far beyond any joint range, still far from float overflow
+_MAX_FREQUENCY = 1e6  # Hz
+_MAX_DURATION = 1e7  # s (~116 days)
 
 
 class Trajectory(Protocol):
@@ -25,6 +33,12 @@ class Trajectory(Protocol):
     @property
     def n(self) -> int:
         """Number of joints."""
+        ...
+
+    @property
+    def max_frequency_hz(self) -> float:
+        """Highest frequency of the reference, Hz (compared with the Nyquist frequency
+        1/(2 L) of the controller period L)."""
         ...
 
     def sample(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -52,6 +66,7 @@ class DecayingSine:
     amplitude: np.ndarray
     frequency_hz: np.ndarray
     offset: np.ndarray
+    frequency_key: ClassVar[str] = "frequency_hz"  # the key that sets max_frequency_hz
 
     @classmethod
     def create(cls, n: int, amplitude: Any, frequency_hz: Any, offset: Any = 0.0) -> "DecayingSine":
@@ -64,6 +79,11 @@ class DecayingSine:
     def n(self) -> int:
         """Number of joints."""
         return int(self.amplitude.shape[0])
+
+    @property
+    def max_frequency_hz(self) -> float:
+        """The largest f over the joints, Hz (the envelope decays at the same rate w)."""
+        return float(self.frequency_hz.max())
 
     def sample(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Reference at time t (s); see :class:`Trajectory`."""
@@ -94,6 +114,7 @@ class Quintic:
     start: np.ndarray
     goal: np.ndarray
     duration: float
+    frequency_key: ClassVar[str] = "duration"
 
     @classmethod
     def create(cls, n: int, start: Any, goal: Any, duration: Any) -> "Quintic":
@@ -105,6 +126,13 @@ class Quintic:
     def n(self) -> int:
         """Number of joints."""
         return int(self.start.shape[0])
+
+    @property
+    def max_frequency_hz(self) -> float:
+        """1 / duration, Hz. The move is one smooth velocity bump of width T, i.e. half a
+        period of a 1/(2T) Hz sine; its spectrum falls off fast above 1/T, a fair bound
+        (so a move shorter than two controller periods is refused)."""
+        return 1.0 / self.duration
 
     def sample(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Reference at time t (s); see :class:`Trajectory`."""
@@ -130,21 +158,43 @@ class Quintic:
 _TYPES: dict[str, Any] = {"decaying_sine": DecayingSine, "quintic": Quintic}
 
 
+def _position(name: str, doc: str, **kw: Any) -> Field:
+    return Field(name, JOINTS, doc, "rad or m", lo=-_MAX_POSITION, hi=_MAX_POSITION, **kw)
+
+
+TRAJECTORY_SCHEMA = Schema("trajectory", (
+    Field("type", STRING, "kind of reference", required=True, choices=tuple(_TYPES)),
+    Field("description", STRING, "free text, not used"),
+), tag="type", tag_what="trajectory type", variants={
+    "decaying_sine": (
+        _position("amplitude", "A of eq. 28: q_d = offset + A (1 - exp(-w t)) sin(w t)",
+                  required=True),
+        Field("frequency_hz", JOINTS, "f (w = 2 pi f); below the Nyquist frequency 1/(2 period)",
+              "Hz", required=True, lo=0.0, lo_open=True, hi=_MAX_FREQUENCY),
+        _position("offset", "centre, where the reference starts at rest", default=0.0),
+    ),
+    "quintic": (
+        _position("start", "position at t = 0 (at rest)", required=True),
+        _position("goal", "position from t = duration on (at rest)", required=True),
+        Field("duration", NUMBER, "time of the move; longer than 2 periods", "s", required=True,
+              lo=0.0, lo_open=True, hi=_MAX_DURATION),
+    ),
+})
+
+
 def trajectory_from_dict(spec: dict, n: int) -> Trajectory:
-    """Build a trajectory for ``n`` joints from a dict with a ``type`` key."""
-    spec = dict(spec)
-    kind = spec.pop("type", None)
+    """Build a trajectory for ``n`` joints from a dict with a ``type`` key, checked against
+    :data:`TRAJECTORY_SCHEMA` first (ConfigError / UnknownNameError naming ``trajectory.<key>``)."""
+    spec = validate(TRAJECTORY_SCHEMA, spec, "trajectory.")
+    kind = spec.pop("type")
     spec.pop("description", None)
-    if not isinstance(kind, str) or kind not in _TYPES:
-        raise UnknownNameError("trajectory type", str(kind), _TYPES)
     return call_with_keywords(f"trajectory ({kind})", _TYPES[kind].create, n, spec)
 
 
 def load_trajectory(name: str | Path, n: int) -> Trajectory:
     """A bundled trajectory by name (trajectories/<name>.toml) or a TOML path."""
-    from .io import load_toml
-
-    s = str(name)
+    s = check_field(Field("trajectory", STRING, "name or path"), str(name) if isinstance(
+        name, Path) else name, "trajectory")
     if s in bundled_names("trajectories"):
         path = data_dir("trajectories") / f"{s}.toml"
     elif s.endswith(".toml"):
@@ -152,6 +202,23 @@ def load_trajectory(name: str | Path, n: int) -> Trajectory:
     else:
         raise UnknownNameError("trajectory", s, bundled_names("trajectories"))
     return trajectory_from_dict(load_toml(path, "trajectory file"), n)
+
+
+def check_below_nyquist(traj: Any, period: float) -> None:
+    """ConfigError unless the reference's ``max_frequency_hz`` is below the Nyquist frequency
+    1/(2 L) of the controller period ``period`` (L, s): above it the sampled reference aliases
+    (at f = 1/L every sample of a sine is the same while its velocity is not zero)."""
+    f = getattr(traj, "max_frequency_hz", None)
+    if f is None:
+        return
+    nyquist = 0.5 / period
+    if not f < nyquist:
+        key = getattr(traj, "frequency_key", "max_frequency_hz")
+        value = getattr(traj, key, f)
+        raise ConfigError(f"trajectory.{key}", value.tolist() if isinstance(value, np.ndarray)
+                          else value, f"the reference's highest frequency {f:g} Hz must be below "
+                          f"the Nyquist frequency 1/(2 L) = {nyquist:g} Hz of the controller "
+                          f"period L = {period:g} s")
 
 
 def check_within_limits(traj: Any, lower: np.ndarray, upper: np.ndarray, joint_names: list[str]) -> None:

@@ -41,3 +41,198 @@ def test_compare_json_shape(capsys):
         c = d["controllers"][name]
         assert len(c["max_abs_error"]) == 1 and len(c["rms_error"]) == 1 and c["diverged"] is False
     assert d["controllers"]["tdcac"]["max_abs_error"][0] * 5 < d["controllers"]["tdc"]["max_abs_error"][0]
+
+
+# ------------------------------------------------------- checked before the long work
+SHORT = ('name = "cli_short"\nrobot = "linear_motor"\ntrajectory = "paper_decaying_sine"\n'
+         'duration = 0.05\n[controllers.tdc]\nmbar = 0.3\n[controllers.tdcac]\nmbar = 0.3\n'
+         'gamma = 1333.0\n')
+
+
+def strict(text):
+    def refuse(c):
+        raise ValueError(f"{c} in JSON")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+@pytest.fixture
+def spec(tmp_path):
+    p = tmp_path / "short.toml"
+    p.write_text(SHORT)
+    return p
+
+
+def one_line_error(capsys, argv, needle):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse's errors
+        rc = exc.code
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert needle in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err and err.startswith("tdcac-arm: error:")
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--controllers", "tdcac,nope"], "unknown controller"),
+    (["--controllers", "tdc,tdc"], "given twice"),
+    (["--controllers", ""], "none empty"),
+    (["--live", "--json"], "--live"),
+])
+def test_run_refuses_before_simulating_and_leaves_nothing(capsys, spec, extra, needle):
+    one_line_error(capsys, ["run", str(spec), "--out", str(spec.parent / "o"), *extra], needle)
+    assert sorted(p.name for p in spec.parent.iterdir()) == ["short.toml"]
+
+
+@pytest.mark.parametrize("executor", ["serial", "process", "batch", "dask"])
+@pytest.mark.parametrize("values", ["100,abc", "1,nan", "100,-1"])
+def test_a_bad_sweep_value_is_exit_2_with_every_executor(capsys, executor, values):
+    one_line_error(capsys, ["sweep", "paper_linear_motor", "--controller", "tdc", "--param",
+                            f"controllers.tdc.kp={values}", "--executor", executor,
+                            "--scheduler", "tcp://127.0.0.1:9"], "controllers.tdc")
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--param", "controllers.tdc.kp=1,2", "--param", "controllers.tdc.kp=3"], "given twice"),
+    (["--param", "controllers.tdc.nokey=1"], "nokey"),
+    (["--param", "controllers.tdc.kp=1", "--workers", "100000"], "--workers"),
+    (["--param", "controllers.tdc.kp=1", "--workers", "1e5"], "invalid int value"),
+    ([], "at least one --param"),
+])
+def test_sweep_option_errors_are_one_line(capsys, argv, needle):
+    one_line_error(capsys, ["sweep", "paper_linear_motor", "--controller", "tdc", *argv], needle)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--samples", "1e10"], "invalid int value"), (["--samples", "100000000"], "--samples"),
+    (["--samples", "0"], "--samples"), (["--period", "5e-324"], "--period"),
+    (["--period", "nan"], "--period"), (["--gamma", "inf"], "--gamma"),
+    (["--gamma", "-1"], "--gamma"), (["--seed", "-1"], "--seed"),
+])
+def test_tune_refuses_absurd_values_up_front(capsys, argv, needle):
+    one_line_error(capsys, ["tune", "linear_motor", *argv], needle)
+
+
+def test_argparse_errors_are_one_line_exit_2(capsys):
+    for argv in (["run"], ["nope"], ["list", "things"], ["run", "x", "--bogus"]):
+        with pytest.raises(SystemExit) as info:
+            main(argv)
+        assert info.value.code == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("tdcac-arm: error:") and "usage" not in err
+
+
+@pytest.mark.parametrize("content", [b"", b"PK\x03\x04 truncated", b"not a zip"],
+                         ids=["empty", "truncated", "foreign"])
+def test_view_of_a_broken_file_is_one_line(capsys, tmp_path, content):
+    p = tmp_path / "r.npz"
+    p.write_bytes(content)
+    one_line_error(capsys, ["view", str(p)], "is not a tdcac_arm result")
+
+
+def test_an_unreachable_dask_scheduler_is_one_line_in_bounded_time(capsys):
+    import socket
+    import time
+
+    pytest.importorskip("dask.distributed")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.monotonic()
+    one_line_error(capsys, ["sweep", "paper_linear_motor", "--param", "duration=0.05",
+                            "--executor", "dask", "--scheduler", f"tcp://127.0.0.1:{port}",
+                            "--scheduler-timeout", "1", "--quiet"], "no dask scheduler reachable")
+    assert time.monotonic() - t0 < 15
+
+
+def test_sigterm_is_handled_like_ctrl_c(capsys, monkeypatch):
+    import os
+    import signal
+
+    import tdcac_arm.cli as cli
+
+    def killed(args):
+        os.kill(os.getpid(), signal.SIGTERM)
+        raise AssertionError("SIGTERM not raised")
+
+    monkeypatch.setattr(cli, "cmd_list", killed)
+    before = signal.getsignal(signal.SIGTERM)
+    assert main(["list", "robots"]) == 143
+    assert capsys.readouterr().err == "tdcac-arm: terminated (SIGTERM)\n"
+    assert signal.getsignal(signal.SIGTERM) is before  # restored for an in-process caller
+
+
+# ----------------------------------------------------------- strict machine output
+def test_compare_json_of_a_diverging_run_is_strict_with_time_joint_reason(capsys, tmp_path):
+    argv = ["compare", "paper_linear_motor", "--controllers", "tdc", "--json", "--out",
+            str(tmp_path / "c")]
+    import tdcac_arm.scenario as scenario
+
+    real = scenario.load_scenario
+
+    def diverging(name, overrides=None):
+        return real(name, {"duration": 0.5, "error_bound": 1e-4,
+                           "robot": {"name": "linear_motor", "friction": {"coulomb": 20.0}}})
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(scenario, "load_scenario", diverging)
+        assert main(argv) == 0
+    d = strict(capsys.readouterr().out)
+    row = d["controllers"]["tdc"]
+    assert row["diverged"] is True and row["divergence_detail"]["joint"] == "slider"
+    assert row["divergence_detail"]["t"] > 0 and "bound" in row["divergence_detail"]["reason"]
+    assert strict((tmp_path / "c" / "compare.json").read_text()) == d
+
+
+@pytest.fixture
+def diverge_at_t0(monkeypatch):
+    """Scenario.run of tdc gives a run whose first command is NaN: no sample at all."""
+    from test_runner import NaNAtStart
+
+    from tdcac_arm.scenario import Scenario
+    from tdcac_arm.simulation import simulate
+
+    real = Scenario.run
+
+    def run(self, name=None, **kw):
+        if name != "tdc":
+            return real(self, name, **kw)
+        r = simulate(self.robot, NaNAtStart(1, 1), self.trajectory, self.duration,
+                     options=self.options, on_divergence="return")
+        r.metadata.update(scenario=self.name, controller_key=name)
+        return r
+
+    monkeypatch.setattr(Scenario, "run", run)
+
+
+def test_a_divergence_at_t0_is_reported_everywhere_as_strict_json(capsys, spec, diverge_at_t0):
+    out = spec.parent / "o"
+    assert main(["run", str(spec), "--out", str(out), "--no-animation", "--json"]) == 0
+    d = strict(capsys.readouterr().out)
+    tdc = d["controllers"]["tdc"]
+    assert tdc["max_abs_error"] == [None] and "before its first sample" in tdc["null_reason"]
+    assert tdc["divergence_detail"] == {"t": 0.0, "joint": "slider",
+                                        "reason": "non-finite command or state"}
+    assert strict((out / "metrics.json").read_text())["controllers"] == d["controllers"]
+    assert main(["run", str(spec), "--out", str(out), "--no-animation"]) == 0
+    text = capsys.readouterr().out
+    assert "DIVERGED: diverged at t = 0 s on joint 'slider': non-finite command" in text
+    assert main(["compare", str(spec), "--json"]) == 0
+    assert strict(capsys.readouterr().out)["controllers"]["tdc"]["divergence_detail"]["t"] == 0.0
+    one_line_error(capsys, ["view", str(out / "result.npz")], "holds no sample")
+
+
+def test_sweep_json_and_sweep_json_file_are_strict(capsys, tmp_path):
+    argv = ["sweep", "paper_linear_motor", "--controller", "tdc", "--param",
+            "controllers.tdc.mbar=0.3,7.0", "--param", "duration=0.5", "--param",
+            "robot.actuator.voltage_limit=inf", "--executor", "serial", "--out", str(tmp_path),
+            "--json", "--quiet"]
+    assert main(argv) == 0
+    d = strict(capsys.readouterr().out)
+    assert strict((tmp_path / "sweep.json").read_text()) == d
+    assert d["runs"][0]["params"]["robot.actuator.voltage_limit"] is None  # inf: null + reason
+    assert d["null_reasons"]["runs[0].params.robot.actuator.voltage_limit"].endswith("(Infinity)")
+    bad = d["runs"][1]
+    assert bad["diverged"] is True and bad["divergence_detail"]["t"] > 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.json"]

@@ -68,7 +68,7 @@ def test_adaptive_compensator_is_the_eq22_high_pass(ideal_motor, ratio):
     omega = ratio * gamma
     gain = ideal_motor.actuator.gain[0]
     T = 2 * np.pi / omega
-    dur = 1.0 + 3 * T  # the loop's transients die out within ~1 s
+    dur = round(1.0 + 3 * T, 3)  # the loop's transients die out within ~1 s; whole periods
     traj = DecayingSine.create(1, 0.0, 0.25)
     ctl = TDCAC(1, mbar=A_TRUE, gamma=gamma, **PAPER)
     wamp = 30.0

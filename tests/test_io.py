@@ -1,12 +1,16 @@
 """tdcac_arm.io: atomic writes (the old file survives a failing writer, no temp file is left,
-the usual file mode), output directories, and TOML reading with errors naming the file."""
+the usual file mode without touching the umask, fsync before rename), output directories,
+TOML reading with errors naming the file, strict JSON, and output folders replaced as a
+whole (old or new set, locked, leftovers of a killed run repaired)."""
 
 import os
 import stat
+from pathlib import Path
 
 import pytest
 
 from tdcac_arm import ConfigError, FormatError
+from tdcac_arm import io as tio
 from tdcac_arm.io import atomic_write, atomic_write_text, ensure_dir, load_toml
 
 
@@ -141,3 +145,179 @@ def test_load_toml_unreadable_path_is_a_format_error_naming_it(tmp_path):
     with pytest.raises(FormatError) as info:
         load_toml(tmp_path)  # a directory
     assert str(info.value).startswith(f"file {str(tmp_path)!r} cannot be read")
+
+
+def test_load_toml_accepts_a_utf8_byte_order_mark(tmp_path):
+    p = tmp_path / "bom.toml"
+    p.write_bytes(b"\xef\xbb\xbfrobot = \"linear_motor\"\n")
+    assert load_toml(p) == {"robot": "linear_motor"}
+
+
+# --------------------------------------------------------- race-free mode, fsync order
+def test_atomic_write_never_touches_the_process_umask(tmp_path, monkeypatch):
+    """os.umask is process-wide: setting it to read it would race with other threads."""
+    def forbidden(mask):
+        raise AssertionError("os.umask called")
+
+    monkeypatch.setattr(os, "umask", forbidden)
+    p = atomic_write_text(tmp_path / "x.txt", "x")
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    assert stat.S_IMODE(p.stat().st_mode) == stat.S_IMODE(plain.stat().st_mode)
+
+
+def test_atomic_write_fsyncs_the_data_before_the_rename(tmp_path, monkeypatch):
+    calls = []
+    real_fsync, real_replace = os.fsync, os.replace
+    monkeypatch.setattr(os, "fsync", lambda fd: (calls.append("fsync"), real_fsync(fd))[1])
+    monkeypatch.setattr(os, "replace", lambda a, b: (calls.append("replace"), real_replace(a, b))[1])
+    atomic_write_text(tmp_path / "x.txt", "x")
+    assert calls == ["fsync", "replace"]
+
+
+# ------------------------------------------------------------------ strict JSON
+def test_strict_json_writes_null_and_a_reason_for_non_finite_numbers():
+    import json
+
+    import numpy as np
+
+    from tdcac_arm.io import strict_json
+
+    text = strict_json({"a": [1.0, float("nan")], "b": {"c": np.float64(np.inf)},
+                        "d": -float("inf"), "e": np.int64(3), "f": (1, 2)})
+
+    def refuse(c):
+        raise ValueError(c)
+
+    d = json.loads(text, parse_constant=refuse)
+    assert d["a"] == [1.0, None] and d["b"] == {"c": None} and d["d"] is None
+    assert d["e"] == 3 and d["f"] == [1, 2]
+    assert d["null_reasons"] == {"a[1]": "not a finite number (NaN)",
+                                 "b.c": "not a finite number (Infinity)",
+                                 "d": "not a finite number (-Infinity)"}
+    assert "null_reasons" not in json.loads(strict_json({"x": 1.5}))
+
+
+# ------------------------------------------------------------ output transaction
+def make_set(folder, **files):
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (folder / name).write_text(text)
+    return folder
+
+
+def listing(folder):
+    return sorted(p.name for p in folder.iterdir())
+
+
+OWNED = ("result*.npz", "metrics.json")
+
+
+def test_a_transaction_replaces_the_whole_folder(tmp_path):
+    out = make_set(tmp_path / "out", **{"result.npz": "old", "result_tdcac.npz": "old",
+                                        "metrics.json": "old", "notes.txt": "mine"})
+    with tio.output_transaction(out, OWNED) as stage:
+        assert stage.parent == tmp_path and stage.name.startswith(".out.new-")
+        assert listing(stage) == ["notes.txt"]  # the user's file is carried over
+        (stage / "result.npz").write_text("new")
+        (stage / "metrics.json").write_text("new")
+        assert (out / "result_tdcac.npz").read_text() == "old"  # old set intact meanwhile
+    assert listing(out) == ["metrics.json", "notes.txt", "result.npz"]  # no result_tdcac.npz
+    assert (out / "result.npz").read_text() == "new" and (out / "notes.txt").read_text() == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, ValueError])
+def test_a_failed_transaction_leaves_the_old_set_and_no_staging_folder(tmp_path, exc):
+    out = make_set(tmp_path / "out", **{"result.npz": "old", "metrics.json": "old"})
+    with pytest.raises(exc):
+        with tio.output_transaction(out, OWNED) as stage:
+            (stage / "result.npz").write_text("new")
+            raise exc
+    assert listing(out) == ["metrics.json", "result.npz"]
+    assert (out / "result.npz").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
+
+
+def test_the_fallback_swap_without_rename_exchange(tmp_path, monkeypatch):
+    monkeypatch.setattr(tio, "_exchange", lambda a, b: False)
+    out = make_set(tmp_path / "out", **{"result.npz": "old"})
+    with tio.output_transaction(out, OWNED) as stage:
+        (stage / "result.npz").write_text("new")
+    assert (out / "result.npz").read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
+
+
+def test_a_kill_between_the_two_renames_is_repaired_by_the_next_run(tmp_path):
+    """The fallback swap's one window: out renamed aside, the stage not yet in place."""
+    aside = make_set(tmp_path / ".out.old-0123abcd", **{"result.npz": "old"})
+    make_set(tmp_path / ".out.new-4567abcd", **{"result.npz": "half"})
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError):
+        with tio.output_transaction(out, OWNED):
+            assert (out / "result.npz").read_text() == "old"  # moved back first
+            raise RuntimeError
+    assert not aside.exists() and listing(out) == ["result.npz"]
+    assert (out / "result.npz").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
+
+
+def test_a_second_writer_is_refused_while_the_folder_is_locked(tmp_path):
+    out = tmp_path / "out"
+    with tio.output_transaction(out, OWNED):
+        with pytest.raises(ConfigError, match="another tdcac-arm command is writing") as info:
+            with tio.output_transaction(out, OWNED):
+                pass
+        with pytest.raises(ConfigError, match="another tdcac-arm command"):
+            with tio.output_folder(out):
+                pass
+    assert info.value.field == "--out"
+    with tio.output_folder(out):  # released
+        pass
+
+
+def test_a_transaction_keeps_the_folder_mode(tmp_path):
+    out = make_set(tmp_path / "out", **{"result.npz": "old"})
+    os.chmod(out, 0o750)
+    with tio.output_transaction(out, OWNED) as stage:
+        (stage / "result.npz").write_text("new")
+    assert stat.S_IMODE(out.stat().st_mode) == 0o750
+
+
+@pytest.mark.parametrize("case", ["file", "cwd", "parent_of_cwd"])
+def test_a_transaction_refuses_an_unsuitable_folder(tmp_path, monkeypatch, case):
+    (tmp_path / "a" / "b").mkdir(parents=True)
+    (tmp_path / "f").write_text("x")
+    monkeypatch.chdir(tmp_path / "a" / "b")
+    out = {"file": tmp_path / "f", "cwd": Path("."), "parent_of_cwd": tmp_path / "a"}[case]
+    with pytest.raises(ConfigError) as info:
+        with tio.output_transaction(out, OWNED):
+            pass
+    assert info.value.field == "--out"
+    assert (tmp_path / "f").read_text() == "x" and (tmp_path / "a" / "b").is_dir()
+
+
+def test_output_folder_removes_stale_temp_files_only(tmp_path):
+    out = make_set(tmp_path / "out", **{"sweep.json": "old", ".hidden": "mine"})
+    (out / ".sweep.json.99-0123abcd.tmp.json").write_text("{")
+    with tio.output_folder(out) as folder:
+        assert folder == out
+    assert listing(out) == [".hidden", "sweep.json"]
+
+
+def test_a_failing_second_rename_of_the_fallback_puts_the_old_set_back(tmp_path, monkeypatch):
+    monkeypatch.setattr(tio, "_exchange", lambda a, b: False)
+    out = make_set(tmp_path / "out", **{"result.npz": "old"})
+    real = os.rename
+
+    def rename(a, b):
+        if Path(a).name.startswith(".out.new-"):
+            raise OSError(5, "I/O error")
+        real(a, b)
+
+    monkeypatch.setattr(os, "rename", rename)
+    with pytest.raises(OSError):
+        with tio.output_transaction(out, OWNED) as stage:
+            (stage / "result.npz").write_text("new")
+    assert (out / "result.npz").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]

@@ -3,6 +3,7 @@ the frozen result, the report built from it alone, the calibrated robot file (is
 
 import dataclasses
 import json
+import re
 import shutil
 
 import pytest
@@ -81,6 +82,34 @@ def test_report_renders_tables(paper_out):
     assert "## Table 2, by prediction" in text and "| paper (experiment) | 0.60 mm | 0.048 mm |" in text
     assert text.count("\n| ") >= 20  # gains, table 2, gamma readings, sweep rows
     assert "F_c =" in text and "Hsia" in text and "Eq. 20" in text
+
+
+def _markdown_tables(text):
+    """Each Markdown table of ``text`` as a list of rows, each row its list of cells (a
+    cell ends at an unescaped ``|``, as in GitHub-flavoured Markdown)."""
+    tables, current = [], []
+    for line in text.splitlines() + [""]:
+        if line.startswith("|"):
+            cells = re.split(r"(?<!\\)\|", line.strip())
+            current.append([c.strip() for c in cells[1:-1]])
+        elif current:
+            tables.append(current)
+            current = []
+    return tables
+
+
+def test_report_tables_have_the_header_s_number_of_cells(paper_run):
+    """A `|` inside a cell (e.g. a header `max |error|`) splits it: every row of every
+    table must have as many cells as its header, and the second row is the delimiter."""
+    tables = _markdown_tables((paper_run[0] / "report.md").read_text())
+    assert len(tables) == 4  # gains, Table 2, gamma readings, sweep
+    for rows in tables:
+        assert all(set(c) <= set("-:") and c for c in rows[1]), rows[1]
+        assert all(len(row) == len(rows[0]) for row in rows), rows
+    assert "max abs. error" in tables[2][0][2] and "max abs. error" in tables[3][0][1]
+    assert _markdown_tables("| a | b \\| c |\n|---|---|") == [[["a", "b \\| c"], ["---", "---"]]]
+    broken = _markdown_tables("| max |error| |\n|---|")[0]  # what the old header did
+    assert len(broken[0]) == 3 != len(broken[1])
 
 
 def test_result_is_frozen_and_is_paper_json(paper_run):

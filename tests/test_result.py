@@ -75,7 +75,8 @@ def test_summary_rows():
     err = DivergenceError(0.7, "b", "|error| 2 > bound 1")
     bad = summary_row([1.0], [0.5], err)
     assert bad == {"max_abs_error": [1.0], "rms_error": [0.5], "diverged": True,
-                   "divergence": str(err)}
+                   "divergence": str(err),
+                   "divergence_detail": {"t": 0.7, "joint": "b", "reason": "|error| 2 > bound 1"}}
     assert "diverged at t = 0.7 s on joint 'b'" in bad["divergence"]
     assert synthetic(diverged=err).metrics().diverged
 
@@ -143,3 +144,80 @@ def test_same_seed_gives_bit_identical_result_file(tmp_path):
                                                  "sensor": {"noise_std": 1e-6}})
     p = other.run("tdcac").save(tmp_path / "r2.npz")
     assert hashlib.sha256(p.read_bytes()).hexdigest() != digests[0]
+
+
+# ------------------------------------------------- files that are not results: one line
+def _bad_files(tmp_path):
+    good = synthetic().save(tmp_path / "good.npz").read_bytes()
+    import io
+    import json
+    import zipfile
+
+    def with_meta(meta):
+        buf = io.BytesIO()
+        with zipfile.ZipFile(io.BytesIO(good)) as src, zipfile.ZipFile(buf, "w") as dst:
+            for name in src.namelist():
+                if name != "__meta__.npy":
+                    dst.writestr(name, src.read(name))
+            arr = io.BytesIO()
+            np.lib.format.write_array(arr, np.array(json.dumps(meta)))
+            dst.writestr("__meta__.npy", arr.getvalue())
+        return buf.getvalue()
+
+    meta = {"format_version": 1, "joint_names": ["a", "b"], "metadata": {}, "signals": []}
+    short_q = io.BytesIO()
+    np.savez(short_q, **{k: np.zeros((3, 2)) for k in ("q", "qdot", "q_ref", "qdot_ref",
+                                                       "command", "applied_command",
+                                                       "applied_torque", "friction_torque")},
+             t=np.zeros(4), __meta__=np.array(json.dumps(meta)))
+    npy = io.BytesIO()
+    np.save(npy, np.zeros(3))
+    return {"empty": b"", "truncated": good[: len(good) // 2], "garbage": b"PK\x03\x04" + b"x" * 50,
+            "npy": npy.getvalue(), "meta_list": with_meta([1, 2]),
+            "meta_no_joints": with_meta({"format_version": 1}),
+            "meta_bad_divergence": with_meta({**meta, "diverged": {"t": "soon"}}),
+            "meta_bad_signals": with_meta({**meta, "signals": "H_hat"}),
+            "shapes": short_q.getvalue(), "text": b"hello"}
+
+
+@pytest.mark.parametrize("case", ["empty", "truncated", "garbage", "npy", "meta_list",
+                                  "meta_no_joints", "meta_bad_divergence", "meta_bad_signals",
+                                  "shapes", "text"])
+def test_load_of_a_broken_or_foreign_file_is_one_format_error(tmp_path, case):
+    p = tmp_path / "r.npz"
+    p.write_bytes(_bad_files(tmp_path)[case])
+    with pytest.raises(FormatError) as info:
+        Result.load(p)
+    msg = str(info.value)
+    assert msg.startswith(f"result file {str(p)!r}") and "\n" not in msg
+    with pytest.raises(FormatError, match="is a folder"):
+        Result.load(tmp_path)
+
+
+# ------------------------------------------------------------- metrics arguments
+@pytest.mark.parametrize("kw", [dict(settle=float("nan")), dict(settle=-1.0),
+                                dict(settle=float("inf")), dict(settle=True),
+                                dict(settle="1"), dict(window=0.0), dict(window=float("nan"))])
+def test_metrics_arguments_are_checked(kw):
+    from tdcac_arm import ConfigError
+
+    with pytest.raises(ConfigError) as info:
+        synthetic().metrics(**kw)
+    assert info.value.field == next(iter(kw))
+
+
+def test_a_run_diverged_at_t0_has_null_metrics_with_a_reason():
+    """Before the first sample there is nothing to measure: None per joint, never NaN."""
+    empty = Result(**{k: getattr(synthetic(), k)[:0] for k in (
+        "t", "q", "qdot", "q_ref", "qdot_ref", "command", "applied_command", "applied_torque",
+        "friction_torque")}, joint_names=["a", "b"],
+        diverged=DivergenceError(0.0, "a", "non-finite command or state"))
+    m = empty.metrics(settle=0.5)
+    assert m.max_abs_error == [None, None] and m.command_total_variation == [None, None]
+    assert m.diverged and "diverged at t = 0 s" in m.null_reason
+    assert m.to_dict()["null_reason"] == m.null_reason
+    assert "null_reason" not in synthetic().metrics().to_dict()
+    row = empty.summary()
+    assert row["max_abs_error"] == [None, None] and row["null_reason"] == m.null_reason
+    assert row["divergence_detail"] == {"t": 0.0, "joint": "a",
+                                        "reason": "non-finite command or state"}

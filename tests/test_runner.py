@@ -1,14 +1,17 @@
 """tdcac_arm.runner: run_outputs writes the documented files with the metrics of the saved
-results, metrics.csv is metrics.json row by row, compare reports divergence, and parse_param
-parses ``KEY=V1,V2`` lists."""
+results, metrics.csv is metrics.json row by row, compare reports divergence, parse_param
+parses ``KEY=V1,V2`` lists; sweeps and runs check everything before the first run, with
+one rule for every executor; a run diverging at t = 0 reports null metrics with a reason."""
 
 import csv
 import io
 import json
 
+import numpy as np
 import pytest
 
-from tdcac_arm import ConfigError
+from tdcac_arm import ConfigError, runner
+from tdcac_arm.controllers.base import Controller
 from tdcac_arm.result import Result
 from tdcac_arm.runner import metrics_csv, parse_param, run_outputs
 from tdcac_arm.scenario import load_scenario
@@ -28,6 +31,7 @@ kp = 100.0
 kd = 20.0
 gamma = 1333.0
 """
+TINY = SHORT.replace("duration = 0.3", "duration = 0.05").replace("settle = 0.1", "settle = 0.02")
 CSV_COLUMNS = ["max_abs_error", "rms_error", "reversal_max_error", "effort_rms",
                "command_total_variation"]
 
@@ -106,7 +110,7 @@ def test_metrics_csv_has_one_row_per_controller_and_joint():
 
 def test_run_outputs_with_a_chosen_controller_writes_it_as_result_npz(tmp_path):
     spec = tmp_path / "short.toml"
-    spec.write_text(SHORT.replace("duration = 0.3", "duration = 0.05"))
+    spec.write_text(TINY)
     metrics = run_outputs(load_scenario(spec), tmp_path / "o", ["tdcac"], plots=False,
                           animation=False)
     assert list(metrics) == ["tdcac"]
@@ -168,3 +172,168 @@ def test_parse_param_needs_an_equals_sign():
     with pytest.raises(ConfigError, match="KEY=V1,V2") as info:
         parse_param("controllers.tdc.kp")
     assert info.value.field == "--param" and info.value.value == "controllers.tdc.kp"
+
+
+@pytest.mark.parametrize("text, values", [
+    ("friction=true,false", [True, False]), ("friction=TRUE,False", [True, False]),
+    ("robot.actuator.voltage_limit=inf,-inf", [float("inf"), float("-inf")])])
+def test_parse_param_parses_booleans_and_infinities(text, values):
+    key, v = parse_param(text)
+    assert v == values and [type(x) for x in v] == [type(x) for x in values]
+
+
+@pytest.mark.parametrize("text", ["controllers.tdc.kp=1,nan", "controllers.tdc.kp=NaN",
+                                  "=1,2", " =1"])
+def test_parse_param_refuses_nan_and_an_empty_key(text):
+    with pytest.raises(ConfigError):
+        parse_param(text)
+
+
+# --------------------------------------------------- sweeps: everything checked first
+@pytest.fixture
+def no_runs(monkeypatch):
+    """Fail the test if any sweep run starts (validation must come first)."""
+    def started(*a, **k):
+        raise AssertionError("a run started before the sweep was validated")
+
+    for name in ("_job", "_batch_job", "_process_pool", "_dask"):
+        monkeypatch.setattr(runner, name, started)
+
+
+@pytest.mark.parametrize("executor", ["serial", "process", "batch", "dask"])
+@pytest.mark.parametrize("values", [[100.0, "abc"], [100.0, -5.0], [100.0, True]])
+def test_a_bad_sweep_value_fails_before_any_run_with_every_executor(no_runs, executor, values):
+    with pytest.raises(ConfigError) as info:
+        runner.sweep("paper_linear_motor", {"controllers.tdc.kp": values}, "tdc",
+                     executor=executor, scheduler="tcp://127.0.0.1:9")
+    assert "controllers.tdc" in info.value.field and "sweep combination" in str(info.value)
+
+
+@pytest.mark.parametrize("params, needle", [
+    ({"controllers.tdc.bogus": [1.0]}, "bogus"),
+    ({"bogus.key": [1.0]}, "unknown top-level key"),
+    ({"controllers.tdcac.gamma": [1.0]}, "use --controller tdcac"),
+    ({"controllers.tdc.kp": []}, "non-empty list"),
+    ({"controllers.tdc.kp": list(range(101)), "controllers.tdc.kd": list(range(100))},
+     "at most 10000 runs"),
+])
+def test_an_unknown_useless_or_huge_sweep_fails_before_any_run(no_runs, params, needle):
+    with pytest.raises(ConfigError, match=needle):
+        runner.sweep("paper_linear_motor", params, "tdc", executor="serial")
+
+
+@pytest.mark.parametrize("workers", [0, -1, 100000, 2.0, True, "2"])
+def test_workers_out_of_range_are_refused(no_runs, workers):
+    with pytest.raises(ConfigError, match="--workers") as info:
+        runner.sweep("paper_linear_motor", {"controllers.tdc.kp": [1.0]}, workers=workers)
+    assert "capped at the CPU count" in str(info.value)
+
+
+def test_workers_are_capped_at_the_cpu_count_and_the_runs():
+    import os
+
+    cpus = os.cpu_count() or 1
+    assert runner.check_workers(256) == cpus
+    assert runner.check_workers(256, 1) == 1 and runner.check_workers(1, 50) == 1
+
+
+def test_an_unreachable_dask_scheduler_fails_within_the_timeout():
+    import socket
+    import time
+
+    pytest.importorskip("dask.distributed")
+    with socket.socket() as s:  # a local port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.monotonic()
+    with pytest.raises(ConfigError, match="no dask scheduler reachable") as info:
+        runner.sweep("paper_linear_motor", {"controllers.tdc.kp": [1.0], "duration": [0.05]},
+                     "tdc", executor="dask", scheduler=f"tcp://127.0.0.1:{port}",
+                     scheduler_timeout=1.0)
+    assert time.monotonic() - t0 < 15 and info.value.field == "--scheduler"
+    with pytest.raises(ConfigError, match="--scheduler"):  # malformed: at once
+        runner.sweep("paper_linear_motor", {"duration": [0.05]}, "tdc", executor="dask",
+                     scheduler="not an address")
+
+
+# ------------------------------------------------ controllers checked before running
+@pytest.mark.parametrize("names, needle", [(["tdcac", "nope"], "unknown controller"),
+                                           (["tdc", "tdc"], "given twice"),
+                                           ([""], "none empty"), ([], "at least one")])
+def test_run_outputs_checks_the_controllers_before_simulating(tmp_path, monkeypatch, names,
+                                                             needle):
+    from tdcac_arm import TdcacError
+    from tdcac_arm.scenario import Scenario
+
+    spec = tmp_path / "short.toml"
+    spec.write_text(SHORT)
+    sc = load_scenario(spec)
+    monkeypatch.setattr(Scenario, "run", lambda *a, **k: pytest.fail("simulated"))
+    with pytest.raises(TdcacError, match=needle):
+        run_outputs(sc, tmp_path / "o", names, plots=False, animation=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["short.toml"]  # nothing left
+
+
+def test_a_rerun_replaces_the_folder_and_honours_csv_false(tmp_path):
+    spec = tmp_path / "short.toml"
+    spec.write_text(TINY)
+    out = tmp_path / "o"
+    run_outputs(load_scenario(spec), out, plots=False, animation=False)
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.csv", "metrics.json", "result.npz",
+                                                    "result_tdcac.npz"]
+    spec.write_text(TINY.replace(
+        'name = "short_motor"', 'name = "short_motor"\noutputs = { csv = false }'))
+    run_outputs(load_scenario(spec), out, ["tdcac"], plots=False, animation=False)
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "result.npz"]
+
+
+# ---------------------------------------------------- a run that diverges at t = 0
+class NaNAtStart(Controller):
+    """A controller whose every command is NaN where ``bad`` > 0 (diverges at t = 0)."""
+
+    name = "nan_at_start"
+    gain_names = ("bad",)
+
+    def __init__(self, n, bad):
+        super().__init__(n)
+        self.bad = np.full(n, float(bad))
+
+    def update(self, obs):
+        return np.where(self.bad > 0, np.nan, 0.0) + 0.0 * obs.q
+
+
+def nan_controller(bad):
+    return NaNAtStart(1, bad)
+
+
+def test_divergence_at_t0_is_null_with_a_reason_in_serial_and_batch(motor):
+    from tdcac_arm.batch import simulate_batch
+    from tdcac_arm.simulation import simulate
+    from tdcac_arm.trajectory import load_trajectory
+
+    ref = load_trajectory("paper_decaying_sine", 1)
+    rows = simulate_batch(motor, [nan_controller(0), nan_controller(1)], ref, 0.05, settle=0.02)
+    serial = [simulate(motor, nan_controller(b), ref, 0.05, on_divergence="return").summary(0.02)
+              for b in (0, 1)]
+    assert rows[0]["diverged"] is False and rows[0]["max_abs_error"] == serial[0]["max_abs_error"]
+    assert rows[1] == serial[1]
+    assert rows[1]["max_abs_error"] == [None] and rows[1]["divergence_detail"]["t"] == 0.0
+    assert "before its first sample" in rows[1]["null_reason"]
+
+
+def test_ctrl_c_during_a_run_keeps_the_old_set(tmp_path):
+    spec = tmp_path / "short.toml"
+    spec.write_text(TINY)
+    out = tmp_path / "o"
+    run_outputs(load_scenario(spec), out, plots=False, animation=False)
+    old = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def interrupt(name, f):
+        if name == "tdcac" and f > 0.5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_outputs(load_scenario(spec), out, ["tdc", "tdcac"], plots=False, animation=False,
+                    progress=interrupt)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == old
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".o.lock", "o", "short.toml"]

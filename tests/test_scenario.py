@@ -119,3 +119,26 @@ def test_controller_type_key_and_loop_settings():
     assert r.metadata["scenario"] == "scenario" and r.metadata["controller_key"] == "slow"
     assert len(r.t) == 200 and r.t[1] == pytest.approx(5e-4)
     assert r.metadata["options"]["period"] == 5e-4 and r.metadata["options"]["seed"] == 3
+
+
+@pytest.mark.parametrize("name", bundled_scenarios())
+def test_bundled_scenarios_pass_the_checks_across_keys(name):
+    """Whole number of periods, reference below Nyquist, settle below the duration."""
+    sc = load_scenario(name)
+    periods = sc.duration / sc.options.period
+    assert periods == pytest.approx(round(periods), abs=1e-9)
+    assert sc.trajectory.max_frequency_hz < 0.5 / sc.options.period
+    assert sc.settle < sc.duration
+
+
+def test_defaults_come_from_the_schema():
+    """An absent key takes the default that docs/scenarios.md shows."""
+    from tdcac_arm.scenario import SCENARIO_SCHEMA
+
+    defaults = {f.name: f.default for f in SCENARIO_SCHEMA.fields}
+    sc = scenario_from_dict({k: v for k, v in MOTOR.items() if k != "duration"})
+    assert sc.duration == defaults["duration"] == 10.0
+    assert (sc.options.period, sc.options.substeps, sc.options.seed) == (
+        defaults["period"], defaults["substeps"], defaults["seed"])
+    assert (sc.settle, sc.window, sc.tuning_target) == (
+        defaults["settle"], defaults["window"], defaults["tuning_target"])

@@ -232,7 +232,7 @@ def test_sim_options_defaults_and_overrides():
 
 
 def test_simulate_rejects_a_duration_below_one_sample(mover):
-    with pytest.raises(ConfigError, match="duration / L"):
+    with pytest.raises(ConfigError, match="whole number of controller periods.*0.001 s"):
         run(mover, lambda k: 0.0, duration=4e-4)
     with pytest.raises(ConfigError, match="duration"):
         run(mover, lambda k: 0.0, duration=0.0)

@@ -1,12 +1,12 @@
 """tdcac_arm.trajectory: eq. 28's decaying sine and the quintic against closed forms and
-finite differences; building them from dicts and TOML files."""
+finite differences; building them from dicts and TOML files; their highest frequency."""
 
 import numpy as np
 import pytest
 
-from tdcac_arm import ConfigError
-from tdcac_arm.trajectory import (DecayingSine, Quintic, check_within_limits, load_trajectory,
-                                  trajectory_from_dict)
+from tdcac_arm import ConfigError, UnknownNameError
+from tdcac_arm.trajectory import (DecayingSine, Quintic, check_below_nyquist, check_within_limits,
+                                  load_trajectory, trajectory_from_dict)
 
 H = 1e-5  # central-difference step, s
 
@@ -121,3 +121,27 @@ def test_check_within_limits_names_the_joint():
     check_within_limits(SINE, np.array([-1, 0, -2]), np.array([1, 1, 0]), ["a", "b", "c"])
     with pytest.raises(ConfigError, match="joint b"):
         check_within_limits(SINE, np.array([-1, 0.3, -2]), np.array([1, 1, 0]), ["a", "b", "c"])
+
+
+def test_max_frequency_and_the_nyquist_check():
+    """max_frequency_hz: the largest f of eq. 28; 1 / duration for a quintic. Below the
+    Nyquist frequency 1/(2 L) or a ConfigError naming the key that sets it."""
+    sine = DecayingSine.create(2, 0.1, [0.25, 3.0])
+    assert sine.max_frequency_hz == 3.0
+    assert QUINTIC.max_frequency_hz == 0.5
+    check_below_nyquist(sine, 0.1)  # 3 Hz < 5 Hz
+    with pytest.raises(ConfigError, match=r"trajectory.frequency_hz .*2.5 Hz"):
+        check_below_nyquist(sine, 0.2)  # 3 Hz > 2.5 Hz
+    with pytest.raises(ConfigError, match=r"trajectory.duration"):
+        check_below_nyquist(QUINTIC, 1.0)  # 0.5 Hz at Nyquist 0.5 Hz
+    check_below_nyquist(object(), 1.0)  # a trajectory without max_frequency_hz is not checked
+
+
+def test_trajectory_dicts_are_checked_against_the_schema():
+    with pytest.raises(ConfigError, match="trajectory.amplitude"):
+        trajectory_from_dict({"type": "decaying_sine", "amplitude": True, "frequency_hz": 1.0}, 1)
+    with pytest.raises(ConfigError, match="trajectory.phase = 1.0 is invalid: unknown trajectory key"):
+        trajectory_from_dict({"type": "decaying_sine", "amplitude": 0.1, "frequency_hz": 1.0,
+                              "phase": 1.0}, 1)
+    with pytest.raises(UnknownNameError, match=r"trajectory.type.*'spiral'"):
+        trajectory_from_dict({"type": "spiral"}, 1)

@@ -4,10 +4,16 @@ render of it) and the live viewer's streaming loop."""
 from __future__ import annotations
 
 import base64
+import contextlib
 import os
+import random
 import re
 import shutil
+import signal
 import subprocess
+import sys
+import time
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -192,6 +198,208 @@ def test_bad_arguments(motor, motor_run, ur5_run, tmp_path):
     with pytest.raises(ConfigError, match="realtime"):
         serve_live(motor, motor_run, realtime=0)
     assert not (tmp_path / "x.html").exists()
+
+
+# --------------------------------------------------------------------------- no orphans
+# A process that exports animations on request (one line on stdin, one export) and goes
+# on after an interrupted one: the test interrupts exports at random instants.
+EXPORTER = """
+import sys
+from tdcac_arm import Robot
+from tdcac_arm.controllers import TDC
+from tdcac_arm.simulation import simulate
+from tdcac_arm.trajectory import load_trajectory
+from tdcac_arm.viz.animation import export_animation_html
+motor = Robot.load("linear_motor")
+run = simulate(motor, TDC(1, mbar=0.3), load_trajectory("paper_decaying_sine", 1), 0.2)
+print("ready", flush=True)
+try:
+    while sys.stdin.readline():
+        print("go", flush=True)
+        try:
+            export_animation_html(motor, run, sys.argv[1])
+            print("done", flush=True)
+        except KeyboardInterrupt:
+            print("interrupted", flush=True)
+except KeyboardInterrupt:  # a signal that came after the export: end quietly
+    sys.exit(130)
+"""
+
+
+def marked_servers(marker: str) -> list[int]:
+    """Live meshcat servers whose environment holds TDCAC_TEST_MARKER=marker (a server
+    inherits it from the process the test started, however that one ended)."""
+    tag = f"TDCAC_TEST_MARKER={marker}".encode()
+    found = []
+    for d in Path("/proc").glob("[0-9]*"):
+        try:
+            if tag not in (d / "environ").read_bytes().split(b"\0"):
+                continue
+            cmd = (d / "cmdline").read_bytes()
+            state = (d / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (OSError, IndexError):
+            continue
+        if b"meshcat.servers" in cmd and state != "Z":  # a zombie is dead, awaiting reaping
+            found.append(int(d.name))
+    return found
+
+
+def start_exporter(script: Path, out: Path, marker: str) -> subprocess.Popen:
+    proc = subprocess.Popen([sys.executable, str(script), str(out)], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True,
+                            env=dict(os.environ, TDCAC_TEST_MARKER=marker))
+    assert proc.stdout.readline().strip() == "ready"
+    return proc
+
+
+def kill_marked(marker: str) -> list[int]:
+    survivors = marked_servers(marker)
+    for pid in survivors:
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+    return survivors
+
+
+@pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs Linux /proc")
+def test_interrupted_exports_leave_no_server(tmp_path):
+    """36 exports interrupted by SIGINT or SIGTERM at seeded random instants of their
+    duration (~0.3 s, two thirds of it the server's start-up): no server may survive a
+    single one."""
+    rng = random.Random(20261215)
+    script = tmp_path / "exporter.py"
+    script.write_text(EXPORTER)
+    marker = uuid.uuid4().hex
+    proc = start_exporter(script, tmp_path / "a.html", marker)
+    orphans, interrupted = [], 0
+    try:
+        durations = []  # two whole exports: the signals are sent within such a time
+        for _ in range(2):
+            t0 = time.perf_counter()
+            proc.stdin.write("\n")
+            proc.stdin.flush()
+            assert [proc.stdout.readline().strip() for _ in "12"] == ["go", "done"]
+            durations.append(time.perf_counter() - t0)
+        latest = 0.9 * min(durations)
+        for trial in range(36):
+            if proc.poll() is not None:
+                proc = start_exporter(script, tmp_path / "a.html", marker)
+            proc.stdin.write("\n")
+            proc.stdin.flush()
+            assert proc.stdout.readline().strip() == "go"
+            sig = rng.choice([signal.SIGINT, signal.SIGTERM])
+            time.sleep(rng.uniform(0.0, latest))
+            proc.send_signal(sig)
+            reply = proc.stdout.readline().strip()
+            if reply == "interrupted":
+                interrupted += 1
+            else:  # the export had finished (or the process ended): start another one
+                proc.wait(timeout=30)
+            survivors = kill_marked(marker)
+            if survivors:
+                orphans.append((trial, sig.name, reply))
+    finally:
+        proc.kill()
+        proc.wait()
+        kill_marked(marker)
+    assert not orphans, f"meshcat servers left running after {orphans}"
+    assert interrupted >= 24  # most signals did land inside an export
+
+
+@pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs Linux /proc")
+def test_a_killed_viewer_leaves_no_server(tmp_path):
+    """SIGKILL runs no clean-up at all: the server ends itself when its stdin closes."""
+    script = tmp_path / "viewer.py"
+    script.write_text("import time\nfrom tdcac_arm.viz.server import meshcat_server\n"
+                      "with meshcat_server():\n    print('up', flush=True)\n"
+                      "    time.sleep(60)\n")
+    marker = uuid.uuid4().hex
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True,
+                            env=dict(os.environ, TDCAC_TEST_MARKER=marker))
+    try:
+        assert proc.stdout.readline().strip() == "up"
+        assert marked_servers(marker)
+    finally:
+        proc.kill()
+        proc.wait()
+    deadline = time.monotonic() + 10
+    while marked_servers(marker) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not kill_marked(marker)
+
+
+def test_server_start_failures_are_reported_and_cleaned_up(monkeypatch):
+    from tdcac_arm import TdcacError
+    from tdcac_arm.viz import server
+
+    monkeypatch.setattr(server, "_SERVER_CODE", "print('no port free'); raise SystemExit(3)")
+    with pytest.raises(TdcacError, match="exited during start-up: no port free"):
+        with server.meshcat_server():
+            pass
+    monkeypatch.setattr(server, "_SERVER_CODE",
+                        "import time; print('meshcat.servers hanging'); time.sleep(60)")
+    monkeypatch.setattr(server, "START_TIMEOUT_S", 0.5)
+    t0 = time.monotonic()
+    with pytest.raises(TdcacError, match="no URL within 0.5 s"):
+        with server.meshcat_server():
+            pass
+    assert time.monotonic() - t0 < 10
+    if Path("/proc/self/stat").exists():
+        assert meshcat_children() == []
+
+
+def test_interrupts_are_held_until_the_block_ends():
+    from tdcac_arm.viz.server import _interrupts_held
+
+    steps = []
+    with pytest.raises(KeyboardInterrupt):
+        with _interrupts_held():
+            signal.raise_signal(signal.SIGINT)
+            steps.append("after the signal")
+        steps.append("not reached")
+    assert steps == ["after the signal"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+# --------------------------------------------------------------------------- broken meshes
+def urdf_with_mover_mesh(tmp_path: Path, mesh: str) -> Path:
+    """The linear motor's URDF with the mover drawn by the mesh file ``mesh``."""
+    text = (Path(__file__).resolve().parents[1] / "robots" / "linear_motor.urdf").read_text()
+    box = '<geometry><box size="0.08 0.08 0.04"/></geometry>'
+    assert text.count(box) == 1
+    path = tmp_path / "motor.urdf"
+    path.write_text(text.replace(box, f'<geometry><mesh filename="{mesh}"/></geometry>'))
+    return path
+
+
+@pytest.mark.parametrize("mesh, content", [("missing_mover.stl", None),
+                                           ("garbage.stl", b"not an STL file"),
+                                           ("empty.stl", b"")])
+def test_an_unusable_mesh_is_left_out_with_one_warning(tmp_path, motor_run, mesh, content):
+    if content is not None:
+        (tmp_path / mesh).write_bytes(content)
+    robot = Robot.load(urdf_with_mover_mesh(tmp_path, mesh))
+    with pytest.warns(UserWarning) as record:
+        path = export_animation_html(robot, motor_run, tmp_path / "anim.html")
+    messages = [str(w.message) for w in record if issubclass(w.category, UserWarning)]
+    assert len(messages) == 1 and mesh in messages[0] and "\n" not in messages[0], messages
+    page = check_page(path, 100_000)
+    tracks = animation_tracks(page)
+    assert "/meshcat/robot/visuals/rail_0" in tracks  # the other parts are drawn
+    assert not [p for p in tracks if "mover" in p]
+
+
+def test_geometry_that_cannot_be_built_gives_a_view_without_robot():
+    from types import SimpleNamespace
+
+    from tdcac_arm.viz.scene import visual_geometry
+
+    def broken():
+        raise ValueError("From file: x.cpp\nmessage: Could not load resource\nHint: ...")
+
+    stub = SimpleNamespace(name="stub", source={}, visual_model=broken, model=None)
+    with pytest.warns(UserWarning, match=r"robot 'stub'.*Could not load resource.*no robot"):
+        geom = visual_geometry(stub)
+    assert geom.ngeoms == 0
 
 
 def test_serve_live_streams_and_cleans_up(motor, motor_run, capsys):

@@ -14,6 +14,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .._params import positive_float, positive_int
+from ..errors import TdcacError
+
 __all__ = ["Observation", "Controller"]
 
 
@@ -60,7 +63,9 @@ class Controller(abc.ABC):
 
     Life cycle: ``__init__`` validates gains only; the loop calls :meth:`reset` once
     before the first sample of every run (a controller may be reused for many runs), then
-    :meth:`update` once per sample.
+    :meth:`update` once per sample. Until the first reset, ``update`` is a guard that raises
+    a TdcacError (the run state does not exist yet); reset removes it, so the per-sample
+    call goes straight to the subclass's method.
     """
 
     name: ClassVar[str] = "controller"
@@ -69,18 +74,27 @@ class Controller(abc.ABC):
     decentralised: ClassVar[bool] = True
 
     def __init__(self, n: int) -> None:
-        self.n = int(n)
+        self.n = positive_int("controller joints", n)
         self.period = 1e-3
         self.signals: dict[str, np.ndarray] = {}
+        # an instance attribute shadows the class's update until reset deletes it
+        self.update = self._update_before_reset  # type: ignore[method-assign]
+
+    def _update_before_reset(self, obs: Observation) -> np.ndarray:
+        raise TdcacError(f"{type(self).__name__}.update was called before reset(period): call "
+                         "controller.reset(L) (L the controller period, s) to start a run (a "
+                         "subclass's reset must call super().reset(period))")
 
     def reset(self, period: float) -> None:
-        """Start a fresh run with controller period ``period`` (L, s).
+        """Start a fresh run with controller period ``period`` (L, s; ConfigError unless a
+        finite number > 0).
 
         Creates the run state: ``period`` and ``signals`` (zeros, shape (n,), one per
         ``signal_names``). Subclasses with memory (integrators, previous errors) create it
         here too, after calling ``super().reset(period)``, and document it in their reset.
         """
-        self.period = float(period)
+        self.period = positive_float("controller period", period)
+        self.__dict__.pop("update", None)  # the guard of __init__
         self.signals = {k: np.zeros(self.n) for k in self.signal_names}
 
     @abc.abstractmethod

@@ -6,9 +6,8 @@ and ending on Ctrl-C or SIGTERM so that the server subprocess is always killed.
 
 from __future__ import annotations
 
-import contextlib
 import time
-from typing import Any, Iterator
+from typing import Any
 
 from .._params import positive_float
 from .scene import build_scene, check_joint_names
@@ -44,7 +43,7 @@ def serve_live(robot: Any, result: Any, *, realtime: float = 1.0, fps: float = 3
     realtime = positive_float("realtime", realtime)
     fps = positive_float("fps", fps)
     check_joint_names(robot, result)
-    with meshcat_server() as vis, _sigterm_as_interrupt():
+    with meshcat_server() as vis:  # also turns SIGTERM into KeyboardInterrupt
         url = vis.url()
         print(f"meshcat viewer: {url}", flush=True)
         try:
@@ -84,22 +83,3 @@ def _wait_for_browser(vis: Any) -> None:
     finally:
         sock.setsockopt(zmq.RCVTIMEO, ZMQ_TIMEOUT_MS)
 
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """While serving, SIGTERM ends it like Ctrl-C (so the server subprocess is killed)."""
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():  # signal() would raise
-        yield
-        return
-
-    def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    old = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)

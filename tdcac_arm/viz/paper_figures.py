@@ -2,7 +2,8 @@
 :class:`~tdcac_arm.paper_result.PaperResult` or from plain arrays.
 
 Like :mod:`.plots`: each function draws into the given ``ax``/``axes`` or a new
-pyplot-free figure, returns the figure, runs no simulation and writes no file.
+pyplot-free figure, returns the figure, runs no simulation and writes no file. Labels use
+the paper's symbols (mathtext: gamma, eps_tilde, M_bar, Delta H).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from typing import TYPE_CHECKING, Sequence
 import numpy as np
 
 from ..result import Result
-from .plots import figure_of, new_figure
+from .plots import REVERSAL_LABEL, figure_of, joint_units, line_style, new_figure
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -33,31 +34,29 @@ def _axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
     return fig, fig.subplots()
 
 
-def _finish(fig: Figure, created: bool) -> Figure:
-    if created:  # never re-lay out a figure the caller owns
-        fig.tight_layout()
-    return fig
-
-
 def plot_tracking_errors(runs: Sequence[tuple[str, Result]], coulomb: float,
                          axes: Sequence[Axes] | None = None) -> Figure:
-    """Fig. 10: the first joint's tracking error (mm) over t (s) of each (label, run), one
-    axes per run, reference velocity reversals dotted; ``coulomb`` (N) is shown in the
-    titles."""
+    """Fig. 10: the first joint's tracking error (mm or mrad) over t (s) of each (label,
+    run), one axes per run, reference velocity reversals as grey lines (legend entry);
+    ``coulomb`` (N or N·m) is shown in the titles."""
     if axes is None:
-        fig = new_figure((8, 5.5))
+        fig = new_figure((8, 2.4 * len(runs) + 0.6))
         axs = list(fig.subplots(len(runs), 1, sharex=True, squeeze=False)[:, 0])
     else:
         axs = list(axes)
         fig = figure_of(axs[0])
-    for ax, (label, r) in zip(axs, runs):
-        ax.plot(r.t, r.error[:, 0] * MM, lw=0.8)
-        for tr in r.reversal_times()[0]:
-            ax.axvline(tr, color="r", ls=":", lw=0.8)
-        ax.set_ylabel("error, mm")
-        ax.set_title(f"{label}: max |e| = {np.abs(r.error).max() * MM:.3f} mm (F_c = {coulomb:.3f} N)")
-    axs[len(runs) - 1].set_xlabel("t, s (dotted: reference velocity reversals)")
-    return _finish(fig, axes is None)
+    for k, (ax, (label, r)) in enumerate(zip(axs, runs)):
+        u = joint_units(r)[0]
+        ax.plot(r.t, r.error[:, 0] * u.scale, lw=0.8, **line_style(k))
+        for j, tr in enumerate(r.reversal_times()[0]):
+            ax.axvline(tr, color="0.6", lw=0.7, zorder=0, label=REVERSAL_LABEL if j == 0 else None)
+        ax.set_ylabel(f"$e = q_d - q$ ({u.error})")
+        ax.set_title(f"{label}: max $|e|$ = {np.abs(r.error).max() * u.scale:.3f} {u.error} "
+                     f"($F_c$ = {coulomb:.3f} {u.effort})", fontsize=10)
+    if runs and runs[0][1].reversal_times()[0].size:
+        axs[0].legend(loc="best", framealpha=0.85, fontsize=8)
+    axs[len(runs) - 1].set_xlabel("$t$ (s)")
+    return fig
 
 
 def plot_compensator_magnitude(gammas: Sequence[float] = (1.0, 10.0, 100.0, 1000.0),
@@ -68,13 +67,14 @@ def plot_compensator_magnitude(gammas: Sequence[float] = (1.0, 10.0, 100.0, 1000
 
     fig, a = _axes(ax, (7, 4))
     w = np.geomspace(0.1, 1e4, 400)
-    for g in gammas:
-        a.semilogx(w, np.abs(compensator_response(g, w)), label=f"gamma = {g:g} rad/s")
-    a.set_xlabel("omega, rad/s")
-    a.set_ylabel("|G(j omega)| = |eps_tilde / eps|")
-    a.legend()
+    for k, g in enumerate(gammas):
+        a.semilogx(w, np.abs(compensator_response(g, w)), label=f"$\\gamma$ = {g:g} rad/s",
+                   **line_style(k))
+    a.set_xlabel("$\\omega$ (rad/s)")
+    a.set_ylabel("$|G(j\\omega)| = |\\tilde\\varepsilon\\, /\\, \\varepsilon|$")
+    a.legend(loc="lower right", framealpha=0.85)  # the curves rise left to right
     a.grid(True, which="both", alpha=0.3)
-    return _finish(fig, ax is None)
+    return fig
 
 
 def plot_power_spectra(eps: np.ndarray, eps_tilde: np.ndarray, period: float, gamma: float,
@@ -84,13 +84,19 @@ def plot_power_spectra(eps: np.ndarray, eps_tilde: np.ndarray, period: float, ga
     ``gamma`` (rad/s) dashed at gamma / 2 pi Hz."""
     fig, a = _axes(ax, (7, 4))
     f = np.fft.rfftfreq(eps.size, period)
-    for x, lab in ((eps, "eps (TDE error, filter input)"), (eps_tilde, "eps_tilde (filter output)")):
-        a.loglog(f[1:], (np.abs(np.fft.rfft(x - x.mean())) ** 2)[1:] / x.size, lw=0.7, label=lab)
-    a.axvline(gamma / (2 * np.pi), color="k", ls="--", lw=0.8, label="gamma / 2 pi")
-    a.set_xlabel("frequency, Hz")
-    a.set_ylabel("power, (m/s^2)^2 / Hz-bin")
-    a.legend()
-    return _finish(fig, ax is None)
+    for k, (x, lab) in enumerate(((eps, "$\\varepsilon$ (TDE error, filter input)"),
+                                  (eps_tilde, "$\\tilde\\varepsilon$ (filter output)"))):
+        a.loglog(f[1:], (np.abs(np.fft.rfft(x - x.mean())) ** 2)[1:] / x.size, lw=0.7,
+                 label=lab, **line_style(k))
+    a.axvline(gamma / (2 * np.pi), color="k", ls="--", lw=0.8,
+              label=f"cut-off $\\gamma / 2\\pi$ = {gamma / (2 * np.pi):.3g} Hz")
+    a.set_xlabel("frequency (Hz)")
+    a.set_ylabel("power ((m/s$^2$)$^2$ per bin)")
+    if ax is None:  # the spectra fill the axes: legend below them
+        fig.legend(loc="outside lower center", ncols=3, frameon=False, fontsize=8)
+    else:
+        a.legend(loc="best", framealpha=0.85)
+    return fig
 
 
 def plot_error_dynamics(responses: Sequence[tuple[float, np.ndarray, np.ndarray]],
@@ -98,20 +104,22 @@ def plot_error_dynamics(responses: Sequence[tuple[float, np.ndarray, np.ndarray]
     """Fig. 8: closed-loop error (mm) over t (s) for Delta_H = delta(t - 1), one curve per
     (gamma rad/s, t s, error m)."""
     fig, a = _axes(ax, (7, 4))
-    for g, t, e in responses:
-        a.plot(t, e * MM, label=f"gamma = {g:g}")
-    a.set_xlabel("t, s")
-    a.set_ylabel("e, mm")
-    a.set_title("closed-loop error for Delta_H = delta(t - 1) (ideal motor, M_bar = true a)")
-    a.legend()
-    return _finish(fig, ax is None)
+    for k, (g, t, e) in enumerate(responses):
+        a.plot(t, e * MM, label=f"$\\gamma$ = {g:g} rad/s", **line_style(k))
+    a.set_xlabel("$t$ (s)")
+    a.set_ylabel("$e$ (mm)")
+    a.set_title("closed-loop error for $\\Delta H = \\delta(t - 1)$ "
+                "(ideal motor, $\\bar M$ = true $a$)", fontsize=10)
+    a.legend(loc="best", framealpha=0.85)
+    return fig
 
 
 def paper_figures(result: PaperResult) -> dict[str, Figure]:
     """The four figures of the report, keyed by the file name they are saved under."""
     s = result.setup
     eps, eps_tilde = result.tde_errors
-    runs = [("TDC", result.tdc_run), (f"TDCAC, gamma = {result.gamma_rad_s:g} rad/s", result.tdcac_run)]
+    runs = [("TDC", result.tdc_run),
+            (f"TDCAC, $\\gamma$ = {result.gamma_rad_s:g} rad/s", result.tdcac_run)]
     return {
         "fig10_tracking_error.png": plot_tracking_errors(runs, result.coulomb_friction_N),
         "fig4_compensator_magnitude.png": plot_compensator_magnitude(),

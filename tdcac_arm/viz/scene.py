@@ -8,13 +8,20 @@ and :mod:`.live` (live viewer) both build their view with :func:`build_scene`.
 Prismatic joints are often moved by a few millimetres, invisible next to a 0.4 m rail:
 ``prismatic_scale`` magnifies the *displayed* displacement of every prismatic joint about
 its home position, ``q_shown = home + s * (q - home)`` (revolute joints are never scaled).
+
+A visual mesh file that is missing or cannot be read does not stop the view: the robot is
+drawn without that part, and one warning names the file (:func:`visual_geometry`).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import re
 import warnings
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,7 +30,7 @@ import pinocchio as pin
 from ..errors import ConfigError
 
 __all__ = ["Scene", "build_scene", "auto_prismatic_scale", "display_configurations",
-           "sample_frames", "check_joint_names", "ROBOT_NODE", "REFERENCE_NODE",
+           "sample_frames", "check_joint_names", "visual_geometry", "ROBOT_NODE", "REFERENCE_NODE",
            "GHOST_RGB", "GHOST_OPACITY"]
 
 ROBOT_NODE = "robot"
@@ -141,6 +148,104 @@ def check_joint_names(robot: Any, result: Any) -> None:
     if names and names != list(robot.joint_names):
         raise ConfigError("result.joint_names", names,
                           f"must match the robot's joints {robot.joint_names}")
+
+
+# --------------------------------------------------------------------------- geometry
+# pinocchio's two messages for a mesh it cannot use: the URDF's file name, or the resolved path
+_MESH_NOT_FOUND = re.compile(r"Mesh (.+?) could not be found")
+_MESH_UNREADABLE = re.compile(r"Could not load resource (.+)")
+
+
+def visual_geometry(robot: Any) -> pin.GeometryModel:
+    """The visual geometry of ``robot`` to draw, without the meshes that cannot be loaded.
+
+    Pinocchio refuses the whole model for one missing or unreadable mesh file. Then the
+    robot's URDF is read again without the visuals that use such a file, and one warning
+    names the files left out; the other parts are drawn as usual. If the geometry still
+    cannot be built (a robot with no URDF file, or another error), the warning says so and
+    nothing of the robot is drawn (the reference path still is): a view is an extra output
+    and must not fail a run whose results were written.
+    """
+    try:
+        return robot.visual_model()
+    except ConfigError:  # a Robot built without visuals: the caller's mistake, said as such
+        raise
+    except (ValueError, RuntimeError, OSError) as exc:  # pinocchio / coal: a mesh file
+        error: Exception = exc
+    source = getattr(robot, "source", None) or {}
+    urdf = source.get("urdf")
+    skipped: list[str] = []
+    geom = (_without_bad_meshes(robot.model, str(urdf), source.get("package_dirs") or (),
+                                error, skipped) if urdf else None)
+    if geom is not None:
+        files = ", ".join(map(repr, skipped))
+        warnings.warn(f"robot {robot.name!r}: mesh file{'s' if len(skipped) > 1 else ''} "
+                      f"{files} missing or unreadable; the view is drawn without "
+                      f"{'them' if len(skipped) > 1 else 'it'}", stacklevel=2)
+        return geom
+    lines = str(error).strip().splitlines()
+    reason = next((ln.removeprefix("message: ") for ln in lines if ln.startswith("message:")),
+                  lines[0] if lines else type(error).__name__)
+    warnings.warn(f"robot {robot.name!r}: the visual geometry could not be loaded ({reason}); "
+                  "the view shows no robot", stacklevel=2)
+    return pin.GeometryModel()
+
+
+def _without_bad_meshes(model: pin.Model, urdf: str, package_dirs: Any, error: Exception,
+                        skipped: list[str]) -> pin.GeometryModel | None:
+    """The geometry of ``model`` from the URDF file ``urdf`` with every visual whose mesh
+    pinocchio reports (in ``error``, then in each retry) removed; the file names removed are
+    appended to ``skipped``. None if a reported mesh cannot be matched or the file read.
+
+    ``package_dirs``: the mesh folders the robot was loaded with; as in
+    :func:`~tdcac_arm.robot_loading.load_urdf`, none means the URDF's own folder.
+    """
+    try:
+        root = ET.parse(urdf).getroot()
+    except (OSError, ET.ParseError):
+        return None
+    dirs = [str(d) for d in package_dirs] or [str(Path(urdf).parent)]
+    for _ in range(sum(1 for _ in root.iter("mesh")) + 1):
+        bad = [(link, vis, name) for link, vis, name in _mesh_visuals(root)
+               if _is_reported(name, error)]
+        if not bad:
+            return None
+        for link, vis, name in bad:
+            link.remove(vis)
+            if name not in skipped:
+                skipped.append(name)
+        try:
+            return pin.buildGeomFromUrdfString(model, ET.tostring(root, encoding="unicode"),
+                                               pin.GeometryType.VISUAL, package_dirs=dirs)
+        except ValueError as exc:  # the next bad mesh
+            error = exc
+    return None
+
+
+def _mesh_visuals(root: ET.Element) -> list[tuple[ET.Element, ET.Element, str]]:
+    """(link, visual, mesh file name as written) of every mesh visual of a URDF."""
+    out = []
+    for link in root.iter("link"):
+        for vis in link.findall("visual"):
+            mesh = vis.find("geometry/mesh")
+            if mesh is not None:
+                out.append((link, vis, mesh.get("filename", "")))
+    return out
+
+
+def _is_reported(name: str, error: Exception) -> bool:
+    """Whether pinocchio's ``error`` is about the mesh the URDF calls ``name``."""
+    text = str(error)
+    m = _MESH_NOT_FOUND.search(text)
+    if m:
+        return m.group(1).strip() == name
+    m = _MESH_UNREADABLE.search(text)
+    if not m:
+        return False
+    # the resolved path ends with the name written (less its package:// or file:// prefix)
+    resolved = os.path.normpath(m.group(1).strip())
+    tail = os.path.normpath(re.sub(r"^(package|file)://", "", name).lstrip("/")) if name else ""
+    return bool(tail) and (resolved == tail or resolved.endswith(os.sep + tail))
 
 
 # --------------------------------------------------------------------------- robot copies
@@ -369,7 +474,7 @@ def build_scene(vis: Any, robot: Any, result: Any, *, fps: float, max_frames: in
              else float(prismatic_scale))
     qd = display_configurations(robot, q, scale)
     qrd = display_configurations(robot, q_ref, scale)
-    geom = robot.visual_model()
+    geom = visual_geometry(robot)
     parts = [(_Part(vis, robot, geom, ROBOT_NODE), qd)]
     ghost, trace = False, None
     if show_reference:

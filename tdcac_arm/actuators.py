@@ -74,7 +74,12 @@ class Actuator:
                         allow_inf=True)
         params = {"torque_constant": kt.tolist(), "resistance": r.tolist(),
                   "back_emf": ke.tolist(), "gear_ratio": gr.tolist(), "voltage_limit": lim.tolist()}
-        return cls("dc_motor", gr * kt / r, gr * gr * kt * ke / r, lim, "V", params)
+        with np.errstate(over="ignore"):
+            gain, damping = gr * kt / r, gr * gr * kt * ke / r
+        if not (np.isfinite(gain).all() and np.isfinite(damping).all()) or (gain <= 0).any():
+            raise ConfigError("actuator", params, "N K_T / R and N^2 K_T K_E / R must be finite "
+                              "and N K_T / R > 0 (a parameter is out of scale)")
+        return cls("dc_motor", gain, damping, lim, "V", params)
 
     @classmethod
     def from_dict(cls, n: int, spec: dict, default_limit: np.ndarray) -> "Actuator":

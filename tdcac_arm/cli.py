@@ -3,7 +3,10 @@
 User errors (bad names, values, options, files) print one line on stderr and exit with
 status 2; Ctrl-C exits 130 and SIGTERM 143, each with one line, after the output folder
 was left as it was (see tdcac_arm.io.output_transaction). Every value is checked before
-the long work starts. JSON output is strict: never NaN or Infinity (null plus a reason).
+the long work starts. JSON output (``--json``, every subcommand) is strict: never NaN or
+Infinity (null plus a reason), SI units. Text output is tables with joint names and units
+(mrad or mm per joint kind); ``--quiet`` hides progress bars only, which are drawn only
+when stderr is a terminal and are cleared before an error is printed.
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ from pathlib import Path
 from typing import Any, NoReturn, Sequence
 
 from . import __version__
+from .console import (Progress, after_settle, close_bars, files_text, inertia_units,
+                      metrics_tables, owned_files, stderr_is_terminal, sweep_tables)
 from .errors import ConfigError, TdcacError
 
 __all__ = ["main"]
@@ -57,10 +62,6 @@ def _check(field: str, value: Any, lo: float, hi: float, what: str) -> None:
         raise ConfigError(field, value, f"{what} from {lo:g} to {hi:g}")
 
 
-def _divergence_text(m: dict) -> str:
-    return f"DIVERGED: {m.get('divergence', '')}".rstrip(": ") if m.get("diverged") else ""
-
-
 def _out_folder(out: str | None) -> Any:
     """The locked output folder of a command writing single files there, or no folder."""
     import contextlib
@@ -70,32 +71,11 @@ def _out_folder(out: str | None) -> Any:
     return output_folder(out) if out else contextlib.nullcontext()
 
 
-def _fmt(x: Any, spec: str) -> str:
-    return "n/a" if x is None else format(x, spec)
+def _formats(text: str | None) -> tuple[str, ...]:
+    """--formats png,svg,pdf, checked before any run."""
+    from .exports import check_formats
 
-
-class _Bar:
-    """A tqdm bar on stderr created at the first update, so an error found before the
-    first run is the only line on stderr."""
-
-    def __init__(self, quiet: bool, desc: str) -> None:
-        self.quiet, self.desc = quiet, desc
-        self.bar: Any = None
-
-    def set(self, n: float, total: float = 1.0, postfix: str | None = None) -> None:
-        if self.bar is None:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=total, desc=self.desc, disable=self.quiet, leave=False,
-                            file=sys.stderr)
-        self.bar.total, self.bar.n = total, n
-        if postfix is not None:
-            self.bar.set_postfix_str(postfix)
-        self.bar.refresh()
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
+    return check_formats(None if text is None else text.split(","))
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -111,8 +91,8 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(_dumps(data))
     else:
         for key, names in data.items():
-            print(f"{key}:")
-            for n in names:
+            print(f"{key}: {len(names)}")
+            for n in names or ["(none)"]:
                 print(f"  {n}")
     return 0
 
@@ -122,12 +102,15 @@ def cmd_paper(args: argparse.Namespace) -> int:
     (max |error| in mm, F_c in N, gamma in rad/s)."""
     from .paper import run_paper
 
-    r = run_paper(args.out, quiet=args.quiet, write_robot_toml=args.write_robot)
+    r = run_paper(args.out, quiet=args.quiet or not stderr_is_terminal(),
+                  write_robot_toml=args.write_robot)
     if args.json:
         print(_dumps({"tdc_max_error_mm": r.tdc_max_error_mm,
                       "tdcac_max_error_mm": r.tdcac_max_error_mm,
-                      "coulomb_friction_N": r.coulomb_friction_N, "gamma_rad_s": r.gamma_rad_s}))
-    elif not args.quiet:
+                      "coulomb_friction_N": r.coulomb_friction_N, "gamma_rad_s": r.gamma_rad_s,
+                      "out": str(args.out), "report": str(Path(args.out) / "report.md"),
+                      "files": ["report.md", "paper.json", *r.figures]}))
+    else:
         s = r.setup
         print(f"F_c = {r.coulomb_friction_N:.4f} N; TDC {r.tdc_max_error_mm:.3f} mm "
               f"(paper {s.table2_tdc_mm:#.2g}); TDCAC {r.tdcac_max_error_mm:.4f} mm at gamma = "
@@ -137,45 +120,45 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    """`run SCENARIO`: simulate its controllers and write results, metrics, plots, animation."""
-    from .runner import check_controllers, run_outputs
+    """`run SCENARIO`: simulate its controllers and write result_<name>.npz for each,
+    metrics, plots comparing them and the animation; print max and RMS |e| per joint."""
+    from .runner import RUN_OUTPUTS, check_controllers, run_outputs
     from .scenario import load_scenario
 
     if args.live and args.json:
         raise ConfigError("--live", True, "cannot be combined with --json (the live viewer "
                           "waits for a browser and prints its URL; --json prints only JSON)")
+    formats = _formats(args.formats)
     sc = load_scenario(args.scenario)
     names = check_controllers(sc, args.controllers.split(",") if args.controllers is not None
                               else None)
-    bar = _Bar(args.quiet, sc.name)
+    with Progress(args.quiet, sc.name) as bar:
+        def prog(name: str, f: float) -> None:
+            bar.set(names.index(name) + round(f, 3), len(names), postfix=name)
 
-    def prog(name: str, f: float) -> None:
-        bar.set(round(f, 3), postfix=name)
-
-    try:
         metrics = run_outputs(sc, args.out, names, animation=not args.no_animation,
-                              progress=prog)
-    finally:
-        bar.close()
+                              progress=prog, formats=formats)
+    files = owned_files(Path(args.out), RUN_OUTPUTS)
     if args.json:
-        print(_dumps({"scenario": sc.name, "out": str(args.out), "controllers": metrics}))
-    elif not args.quiet:
-        for name, m in metrics.items():
-            worst = max((x for x in m["max_abs_error"] if x is not None), default=None)
-            print(f"{name:16s} max |e| {_fmt(worst, '.3e')} (worst joint)  "
-                  f"{_divergence_text(m)}".rstrip())
-        print(f"outputs in {args.out}")
+        print(_dumps({"scenario": sc.name, "out": str(args.out), "joints": sc.robot.joint_names,
+                      "joint_types": list(sc.robot.joint_kinds), "controllers": metrics,
+                      "files": files}))
+    else:
+        print(metrics_tables(f"{sc.name}: tracking error e = q_d - q{after_settle(sc.settle)}",
+                             sc.robot.joint_names, sc.robot.joint_kinds, metrics))
+        print(files_text(Path(args.out), files))
     if args.live:
         from .result import Result
         from .viz.live import serve_live
 
-        serve_live(sc.robot, Result.load(Path(args.out) / "result.npz"))
+        serve_live(sc.robot, {n: Result.load(Path(args.out) / f"result_{n}.npz") for n in names
+                              if metrics[n]["max_abs_error"][0] is not None})  # shows the first
     return 0
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    """`compare SCENARIO`: max |e| per joint (rad or m) per controller; with ``--out DIR``
-    also DIR/compare.json."""
+    """`compare SCENARIO`: max and RMS |e| per joint per controller (tables in mrad or mm;
+    JSON in rad or m); with ``--out DIR`` also DIR/compare.json."""
     from .runner import check_controllers, compare, write_json
     from .scenario import load_scenario
 
@@ -189,10 +172,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.json:
         print(_dumps(data))
     else:
-        print(f"scenario {data['scenario']}: max |e| per joint ({', '.join(data['joints'])})")
-        for name, c in data["controllers"].items():
-            vals = " ".join(_fmt(x, ".2e") for x in c["max_abs_error"])
-            print(f"  {name:16s} {vals} {_divergence_text(c)}".rstrip())
+        print(metrics_tables(f"{data['scenario']}: tracking error e = q_d - q"
+                             f"{after_settle(data['settle'])}", data["joints"], data["joint_types"],
+                             data["controllers"]))
+        if out is not None:
+            print(f"outputs in {out}: compare.json")
     return 0
 
 
@@ -213,38 +197,34 @@ def _params(texts: Sequence[str]) -> dict[str, list[Any]]:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """`sweep SCENARIO --param KEY=V1,V2`: the cartesian product of parameter values."""
-    from .runner import sweep, write_json
+    """`sweep SCENARIO --param KEY=V1,V2`: the cartesian product of parameter values on the
+    controller the parameters name; with ``--out DIR`` also DIR/sweep.json and the plot."""
+    from .exports import export_sweep
+    from .runner import sweep
 
     params = _params(args.param)
+    formats = _formats(args.formats)
     _check("--scheduler-timeout", args.scheduler_timeout, 0.1, 3600, "seconds")
     with _out_folder(args.out) as out:
-        bar = _Bar(args.quiet, "sweep")
-
-        def prog(i: int, n: int) -> None:
-            bar.set(i, n)
-
-        try:
+        with Progress(args.quiet, "sweep") as bar:
             data = sweep(args.scenario, params, args.controller, executor=args.executor,
-                         workers=args.workers, scheduler=args.scheduler, progress=prog,
+                         workers=args.workers, scheduler=args.scheduler,
+                         progress=lambda i, n: bar.set(i, n),
                          scheduler_timeout=args.scheduler_timeout)
-        finally:
-            bar.close()
-        if out is not None:
-            write_json(out / "sweep.json", data)
+        files = [p.name for p in export_sweep(data, out, formats)] if out is not None else []
     if args.json:
         print(_dumps(data))
-    elif not args.quiet:
-        for row in data["runs"]:
-            worst = max((x for x in row.get("max_abs_error") or [] if x is not None),
-                        default=None)
-            res = (_divergence_text(row) or row.get("error") or f"max |e| {_fmt(worst, '.3e')}")
-            print(f"  {row['params']}  {res}")
+    else:
+        print(sweep_tables(data))
+        if out is not None:
+            print(f"outputs in {out}: {', '.join(files)}")
     return 0
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
-    """`tune ROBOT`: suggested M_bar, the Hsia margin and the eq. 20 bound per joint."""
+    """`tune ROBOT`: suggested M_bar, the Hsia margin and the eq. 20 bound per joint, with
+    units (M_bar in command units per acceleration, gamma in rad/s, L in s)."""
+    from .console import tune_text
     from .robot import Robot
     from .tuning import eq20_bound, suggest_mbar
 
@@ -253,46 +233,53 @@ def cmd_tune(args: argparse.Namespace) -> int:
                                 ("gamma", 0.0, MAX_GAMMA, "rad/s"), ("seed", 0, 2**63 - 1, "an integer")):
         _check(f"--{field}", getattr(args, field), lo, hi, what)
     robot = Robot.load(args.robot)
-    mbar, margin = suggest_mbar(robot, target=args.target, samples=args.samples, seed=args.seed)
+    try:
+        mbar, margin = suggest_mbar(robot, target=args.target, samples=args.samples,
+                                    seed=args.seed)
+    except ConfigError as exc:
+        if exc.field != "target":
+            raise
+        raise ConfigError("--target", exc.value, exc.allowed) from None
     bound = eq20_bound(robot, args.period, args.gamma, samples=args.samples, seed=args.seed)
-    data = {"robot": robot.name, "joints": robot.joint_names, "mbar": mbar.tolist(),
-            "hsia": margin.to_dict(), "eq20_bound": bound.tolist(), "gamma": args.gamma,
-            "period": args.period, "command_unit": robot.actuator.unit}
+    units = inertia_units(robot)
+    data = {"robot": robot.name, "joints": robot.joint_names,
+            "joint_types": list(robot.joint_kinds), "target": args.target, "mbar": mbar.tolist(),
+            "mbar_units": units, "hsia": margin.to_dict(), "eq20_bound": bound.tolist(),
+            "gamma": args.gamma, "gamma_unit": "rad/s", "period": args.period,
+            "period_unit": "s", "command_unit": robot.actuator.unit}
     if args.json:
         print(_dumps(data))
     else:
-        print(f"{robot.name}: suggested M_bar (command units per acceleration), Hsia margin "
-              f"{margin.norm:.3f} (spectral radius {margin.spectral_radius:.3f}) "
-              f"over {margin.samples} configurations")
-        for j, m, b in zip(robot.joint_names, mbar, bound):
-            print(f"  {j:24s} M_bar {m:10.4g}   eq. 20 bound {b:10.4g}")
+        print(tune_text(data))
     return 0
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    """`view RESULT.npz`: re-export plots and the animation of a saved result."""
+    """`view RESULT.npz|RUN_DIR ...`: re-export the plots (every result overlaid) and the
+    animation of saved results."""
+    from .exports import export_animation, export_plots, load_results, result_robot
     from .io import ensure_dir, folder_lock
-    from .result import Result
-    from .robot import Robot
-    from .runner import export_animation, export_plots
 
-    r = Result.load(args.result)
-    if len(r.t) == 0:
-        raise ConfigError("result", str(args.result), "holds no sample (the run diverged at "
-                          "t = 0), so there is nothing to plot")
-    meta = r.metadata.get("robot")
-    meta = meta if isinstance(meta, dict) else {}
-    src: dict = meta["source"] if isinstance(meta.get("source"), dict) else {}
-    name = src.get("robot_file") or src.get("urdf") or src.get("example_robot_data") or \
-        meta.get("name")
-    robot = Robot.load(str(name)) if not args.no_animation and name else None
-    with folder_lock(args.out or Path(args.result).resolve().parent) as out:
+    formats = _formats(args.formats)
+    results, skipped = load_results(args.results)
+    robot = None if args.no_animation else result_robot(next(iter(results.values())))
+    first = Path(args.results[0])
+    with folder_lock(args.out or (first if first.is_dir() else first.resolve().parent)) as out:
         ensure_dir(out)
-        export_plots({str(r.metadata.get("controller_key", "run")): r}, out)
+        files = [p.name for p in export_plots(results, out, formats=formats)]
         if robot is not None:
-            export_animation(robot, r, out / "animation.html")
-    if not args.quiet:
-        print(f"plots{' and animation' if robot is not None else ''} written to {out}")
+            files.append(export_animation(robot, results, out / "animation.html").name)
+    if args.json:
+        print(_dumps({"out": str(out), "controllers": list(results), "skipped": skipped,
+                      "files": files, "animation": robot is not None}))
+    else:
+        why = ("" if robot is not None else " (--no-animation)" if args.no_animation
+               else " (the result records no robot)")
+        print(f"{', '.join(results)}: {len(files) - (robot is not None)} figure files "
+              f"({', '.join(formats)}) {'and animation.html' if robot else 'and no animation'}"
+              f"{why} written to {out}")
+        if skipped:
+            print(f"skipped (no sample: diverged at t = 0): {', '.join(skipped)}")
     return 0
 
 
@@ -304,11 +291,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def common(sp: argparse.ArgumentParser, out: str | None = None, out_help: str = "") -> None:
-        sp.add_argument("--quiet", action="store_true", help="no progress bars or summaries")
+        sp.add_argument("--quiet", action="store_true", help="no progress bars (summaries "
+                        "still print; bars are drawn only when stderr is a terminal)")
         sp.add_argument("--json", action="store_true", help="machine-readable output on stdout")
         if out is not None or out_help:
             sp.add_argument("--out", default=out, help=out_help or f"output directory, replaced "
                             f"as a whole when the run completes (default {out})")
+
+    def figure_formats(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("--formats", help="figure formats, comma-separated from png, svg, pdf "
+                        "(default png)")
 
     sp = sub.add_parser("list", help="list robots, scenarios, controllers or trajectories")
     sp.add_argument("what", choices=["robots", "scenarios", "controllers", "trajectories"])
@@ -325,6 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("scenario", help="bundled scenario name or TOML path")
     sp.add_argument("--controllers", help="comma-separated subset of the scenario's controllers")
     sp.add_argument("--no-animation", action="store_true", help="skip animation.html")
+    figure_formats(sp)
     sp.add_argument("--live", action="store_true", help="serve the live meshcat viewer afterwards "
                     "(not with --json)")
     common(sp, "run_out")
@@ -340,7 +333,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("scenario")
     sp.add_argument("--param", action="append", default=[],
                     help="KEY=V1,V2,... e.g. controllers.tdcac.gamma=1,10,100 (repeatable)")
-    sp.add_argument("--controller", help="scenario controller to sweep (default: the first)")
+    sp.add_argument("--controller", help="scenario controller to sweep (default: the one the "
+                    "controllers.<key>.* parameters name, else the first)")
     sp.add_argument("--executor", default="process", choices=["process", "serial", "dask", "batch"],
                     help="batch: step runs that differ only in controller gains together")
     sp.add_argument("--scheduler", help="dask scheduler address, e.g. tcp://127.0.0.1:8786")
@@ -349,7 +343,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--workers", type=int, default=2,
                     help="processes (process) or threads (batch), 1-256; at most the CPU count "
                     "are used")
-    common(sp, out_help="also write DIR/sweep.json")
+    figure_formats(sp)
+    common(sp, out_help="also write DIR/sweep.json and the sweep plot")
     sp.set_defaults(func=cmd_sweep)
 
     sp = sub.add_parser("tune", help="suggest M_bar and check the stability bounds")
@@ -363,10 +358,12 @@ def build_parser() -> argparse.ArgumentParser:
     common(sp)
     sp.set_defaults(func=cmd_tune)
 
-    sp = sub.add_parser("view", help="re-export plots and animation from a saved result")
-    sp.add_argument("result", help="result .npz")
+    sp = sub.add_parser("view", help="re-export plots and animation from saved results")
+    sp.add_argument("results", nargs="+", metavar="RESULT",
+                    help="result_<name>.npz files or run folders (every result in them)")
     sp.add_argument("--no-animation", action="store_true")
-    common(sp, out_help="output directory (default: beside the result)")
+    figure_formats(sp)
+    common(sp, out_help="output directory (default: the folder of the first result)")
     sp.set_defaults(func=cmd_view)
     return p
 
@@ -381,18 +378,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except TdcacError as exc:
+        close_bars()
         print(f"tdcac-arm: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except Terminated:
+        close_bars()
         print("tdcac-arm: terminated (SIGTERM)", file=sys.stderr)
         return 143
     except KeyboardInterrupt:
+        close_bars()
         print("tdcac-arm: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # e.g. piped into `head`
         sys.stderr.close()
         return 0
     except OSError as exc:  # disk full, permissions changed mid-run: no traceback
+        close_bars()
         print(f"tdcac-arm: error: {' '.join(str(exc).split()) or type(exc).__name__}",
               file=sys.stderr)
         return 1

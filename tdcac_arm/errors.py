@@ -6,7 +6,8 @@ user can fix the input without reading the source.
 
 from __future__ import annotations
 
-from typing import Any, Iterable
+import difflib
+from typing import Any, Iterable, Mapping
 
 __all__ = [
     "TdcacError",
@@ -15,6 +16,8 @@ __all__ = [
     "ShapeError",
     "DivergenceError",
     "FormatError",
+    "close_matches",
+    "did_you_mean",
 ]
 
 
@@ -31,14 +34,57 @@ class ConfigError(TdcacError, ValueError):
 
 
 class UnknownNameError(TdcacError, KeyError):
-    """A name (robot, joint, controller, trajectory, scenario) is not known."""
+    """A name (robot, joint, controller, trajectory, scenario) is not known.
 
-    def __init__(self, kind: str, name: str, valid: Iterable[str]) -> None:
-        self.kind, self.name, self.valid = kind, name, sorted(valid)
-        super().__init__(f"unknown {kind} {name!r}; valid: {', '.join(self.valid) or '(none)'}")
+    The message suggests the closest valid names (did you mean ...?) and lists the valid
+    names only when there are at most :data:`MAX_LISTED`; a longer list is named by its
+    size and, for kinds the command line lists, the command that prints it. ``groups``
+    (optional, ``{group: names}``, e.g. bundled and example-robot-data robots): list each
+    short group and count each long one instead."""
+
+    def __init__(self, kind: str, name: str, valid: Iterable[str],
+                 groups: Mapping[str, Iterable[str]] | None = None) -> None:
+        names = sorted(set(map(str, valid)))
+        listed: dict[str, list[str]] = ({str(g): sorted(set(map(str, v))) for g, v in groups.items()}
+                                        if groups else {"": names})
+        self.kind, self.name = kind, name
+        self.valid = sorted(set(names).union(*listed.values()))
+        self.suggestions = close_matches(name, self.valid)
+        valid_text = _valid_text(kind, listed)
+        hint = (f"{did_you_mean(self.suggestions)} ({valid_text})" if self.suggestions
+                else f"; {valid_text}")
+        super().__init__(f"unknown {kind} {name!r}{hint}")
 
     def __str__(self) -> str:  # KeyError would quote the whole message
         return str(self.args[0])
+
+
+MAX_LISTED = 12  # an unknown name's message lists the valid names up to this many
+_LISTED_BY = {"robot": "robots", "scenario": "scenarios", "trajectory": "trajectories",
+              "controller": "controllers"}  # kinds `tdcac-arm list WHAT` prints
+
+
+def close_matches(name: Any, valid: Iterable[str], n: int = 3) -> list[str]:
+    """Up to ``n`` valid names closest to ``name`` (difflib, best first)."""
+    return difflib.get_close_matches(str(name), list(dict.fromkeys(valid)), n=n, cutoff=0.6)
+
+
+def did_you_mean(suggestions: list[str]) -> str:
+    """``"; did you mean 'a' or 'b'?"``, or "" without a suggestion."""
+    return f"; did you mean {' or '.join(map(repr, suggestions))}?" if suggestions else ""
+
+
+def _valid_text(kind: str, groups: dict[str, list[str]]) -> str:
+    """Each group listed when short, counted when long (then where to list it)."""
+    parts, long = [], False
+    for group, names in groups.items():
+        if len(names) <= MAX_LISTED:
+            parts.append(f"{group or 'valid'}: {', '.join(names) or '(none)'}")
+        else:
+            parts.append(f"{len(names)} {group or 'valid'} names")
+            long = True
+    listed = _LISTED_BY.get(kind) if long else None
+    return "; ".join(parts) + (f": tdcac-arm list {listed}" if listed else "")
 
 
 class ShapeError(ConfigError):

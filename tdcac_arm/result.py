@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 import zipfile
 from dataclasses import dataclass, field
@@ -49,6 +50,24 @@ class Metrics:
         if d["null_reason"] is None:
             del d["null_reason"]
         return d
+
+    def _repr_html_(self) -> str:
+        """Jupyter's view: one row per joint, every metric in SI units (a Metrics record does
+        not know the joints' kinds: rad or m, N*m or N, command units)."""
+        cols = [("max |e|", self.max_abs_error), ("RMS e", self.rms_error),
+                ("max |e| near reversals", self.reversal_max_error),
+                ("RMS effort", self.effort_rms), ("command TV", self.command_total_variation)]
+        head = "".join(f"<th>{_esc(c)}</th>" for c, _ in cols)
+        rows = "".join(
+            f"<tr><td>{_esc(j)}</td>" + "".join(f"<td>{_num(v[i])}</td>" for _, v in cols)
+            + "</tr>" for i, j in enumerate(self.joints))
+        note = (f"after t = {self.settle:g} s, reversal window {self.window:g} s; SI units "
+                "(error rad or m, effort N·m or N, command TV in command units)")
+        extra = "".join(f"<p>{_esc(x)}</p>" for x in (
+            "diverged" if self.diverged else None, self.null_reason) if x)
+        return (f'<div class="tdcac-metrics"><b>Metrics</b> <small>{_esc(note)}</small>'
+                f"<table><thead><tr><th>joint</th>{head}</tr></thead><tbody>{rows}</tbody>"
+                f"</table>{extra}</div>")
 
 
 def divergence_info(diverged: DivergenceError | None) -> dict[str, Any]:
@@ -156,6 +175,53 @@ class Result:
         return summary_row(m.max_abs_error, m.rms_error, self.diverged, m.null_reason,
                            **{k: getattr(m, k) for k in extra})
 
+    def _repr_html_(self) -> str:
+        """Jupyter's view: controller, robot, duration and, per joint, max |e| and RMS e over
+        every sample in mrad (revolute) or mm (prismatic), and the divergence if any."""
+        meta = self.metadata if isinstance(self.metadata, dict) else {}
+        ctrl, robot = meta.get("controller"), meta.get("robot")
+        ctrl = ctrl.get("name") if isinstance(ctrl, dict) else None
+        robot = robot if isinstance(robot, dict) else {}
+        kinds = robot.get("joint_types")
+        kinds = list(kinds) if isinstance(kinds, (list, tuple)) else []
+        n = self.q.shape[1] if self.q.ndim == 2 else 0
+        names = list(self.joint_names)[:n] + [f"joint {i}" for i in range(len(self.joint_names), n)]
+        N = len(self.t)
+        duration = meta.get("duration")
+        if isinstance(duration, bool) or not isinstance(duration, (int, float)):
+            duration = float(self.t[-1] - self.t[0]) if N > 1 else None
+        facts = [("controller", ctrl or "?"), ("robot", robot.get("name") or "?")]
+        if meta.get("scenario"):
+            facts.append(("scenario", meta["scenario"]))
+        facts.append(("duration", f"{duration:g} s" if duration is not None else "?"))
+        facts.append(("samples", f"{N}"))
+        head = ", ".join(f"{_esc(k)} <b>{_esc(v)}</b>" for k, v in facts)
+        mx = rms = np.full(n, np.nan)
+        if N:
+            e = np.abs(self.error)
+            with np.errstate(invalid="ignore", over="ignore"):
+                mx, rms = e.max(axis=0), np.sqrt((e**2).mean(axis=0))
+        rows = []
+        for i, name in enumerate(names):
+            kind = kinds[i] if i < len(kinds) else "revolute"
+            unit = "mm" if kind == "prismatic" else "mrad"
+            vals = (f"{_num(mx[i] * 1e3)} {unit}", f"{_num(rms[i] * 1e3)} {unit}") if N \
+                else ("n/a", "n/a")
+            rows.append(f"<tr><td>{_esc(name)}</td><td>{_esc(kind)}</td><td>{vals[0]}</td>"
+                        f"<td>{vals[1]}</td></tr>")
+        notes = []
+        if self.diverged is not None:
+            d = self.diverged
+            notes.append(f"diverged at t = {float(d.t):g} s, joint {d.joint}: {d.reason}")
+        if not N:
+            notes.append("no sample: the result holds no logged sample")
+        foot = "".join(f'<p style="color:#b00">{_esc(x)}</p>' for x in notes)
+        return (f'<div class="tdcac-result"><p><b>Result</b>: {head}</p>'
+                "<table><thead><tr><th>joint</th><th>kind</th><th>max |e|</th>"
+                f"<th>RMS e</th></tr></thead><tbody>{''.join(rows)}</tbody></table>"
+                f"<small>over all {N} samples (metrics(settle=...) for a later window)"
+                f"</small>{foot}</div>")
+
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
         """Write an .npz with every array and a JSON metadata record (atomic)."""
@@ -232,6 +298,17 @@ class Result:
             div = DivergenceError(float(div["t"]), str(div["joint"]), str(div["reason"]))
         return cls(**arrays, signals=signals, joint_names=joints,
                    metadata=meta.get("metadata", {}), diverged=div)
+
+
+def _esc(x: Any) -> str:
+    """``x`` as HTML text: quotes escaped too, non-ASCII as character references (the
+    output shows right whatever encoding the page declares)."""
+    return html.escape(str(x), quote=True).encode("ascii", "xmlcharrefreplace").decode("ascii")
+
+
+def _num(x: Any) -> str:
+    """A number for an HTML table: 4 significant digits, "n/a" for None."""
+    return "n/a" if x is None else _esc(f"{float(x):.4g}")
 
 
 def _finite(field: str, value: Any, min_value: float | None, allowed: str) -> float:

@@ -148,7 +148,8 @@ def resolve_robot(name: str | Path) -> RobotSource:
         if not p.exists():
             raise FormatError(f"robot file {s!r} does not exist")
         return RobotSource("robot_file" if p.suffix == ".toml" else "urdf", p)
-    raise UnknownNameError("robot", s, bundled + erd)
+    raise UnknownNameError("robot", s, bundled + erd,
+                           groups={"bundled": bundled, "example-robot-data": erd})
 
 
 # -------------------------------------------------------------------------- robot TOML

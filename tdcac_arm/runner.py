@@ -28,16 +28,21 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from .errors import ConfigError, TdcacError
+from .exports import (FIGURE_FORMATS, PLOT_STEMS, check_formats, export_animation, export_plots,
+                      export_sweep)
 from .io import atomic_write_text, output_transaction, strict_json
 from .result import Result, divergence_info
 from .scenario import Scenario, load_scenario
 
 __all__ = ["run_outputs", "compare", "sweep", "parse_param", "metrics_csv", "check_controllers",
-           "write_json", "RUN_OUTPUTS", "MAX_WORKERS", "MAX_RUNS", "DASK_TIMEOUT"]
+           "check_formats", "swept_controller", "export_plots", "export_sweep", "write_json",
+           "RUN_OUTPUTS", "PLOT_STEMS", "FIGURE_FORMATS", "MAX_WORKERS", "MAX_RUNS",
+           "DASK_TIMEOUT"]
 
-# the files `run` writes (glob patterns): a rerun replaces exactly these
-RUN_OUTPUTS = ("result.npz", "result_*.npz", "metrics.json", "metrics.csv", "*.png",
-               "animation.html")
+# the files `run` writes (glob patterns): a rerun replaces exactly these; a bare result.npz
+# (the first controller's file before every controller had result_<name>.npz) is dropped
+RUN_OUTPUTS = ("result_*.npz", "result.npz", "metrics.json", "metrics.csv", "animation.html",
+               *(f"{stem}.{fmt}" for stem in PLOT_STEMS for fmt in FIGURE_FORMATS))
 MAX_WORKERS = 256  # --workers above this is refused; the processes used are also capped at
 #                    the CPU count and the number of runs (results do not depend on it)
 MAX_RUNS = 10_000  # sweep grid size: every combination is validated before any run
@@ -86,61 +91,46 @@ def check_controllers(sc: Scenario, controllers: Iterable[str] | None) -> list[s
 
 def run_outputs(sc: Scenario, out: str | Path, controllers: Iterable[str] | None = None, *,
                 plots: bool = True, animation: bool = True,
-                progress: Callable[[str, float], None] | None = None) -> dict[str, dict]:
-    """Run controllers of a scenario and write result.npz (first controller),
-    result_<name>.npz (others), metrics.json, metrics.csv, PNG plots and animation.html.
+                progress: Callable[[str, float], None] | None = None,
+                formats: Iterable[str] | None = None) -> dict[str, dict]:
+    """Run controllers of a scenario and write result_<name>.npz for each, metrics.json,
+    metrics.csv, the plots comparing every controller (:func:`export_plots`, in each of
+    ``formats``, default PNG) and animation.html (every controller, see
+    :func:`export_animation`). Returns metrics.json's ``controllers`` (SI units).
 
     The folder ``out`` is replaced as a whole (:func:`tdcac_arm.io.output_transaction`):
     until the last step it holds the complete old set, then the complete new set, whatever
     interrupts the run; a second command writing into it meanwhile is refused."""
     names = check_controllers(sc, controllers)
+    formats = check_formats(formats)
     results: dict[str, Result] = {}
     metrics: dict[str, dict] = {}
     with output_transaction(out, RUN_OUTPUTS) as stage:
-        for k, name in enumerate(names):
+        for name in names:
             cb = (lambda f, name=name: progress(name, f)) if progress else None
             r = sc.run(name, progress=cb)
             results[name] = r
             metrics[name] = {**r.metrics(settle=sc.settle, window=sc.window).to_dict(),
                              **divergence_info(r.diverged)}
-            r.save(stage / ("result.npz" if k == 0 else f"result_{name}.npz"))
+            r.save(stage / f"result_{name}.npz")
         write_json(stage / "metrics.json", {"scenario": sc.name, "controllers": metrics})
         if sc.outputs.get("csv", True):
             atomic_write_text(stage / "metrics.csv", metrics_csv(metrics))
         drawable = {k: r for k, r in results.items() if len(r.t)}  # a run diverged at t = 0
         if plots and sc.outputs.get("plots", True) and drawable:  # has nothing to draw
-            export_plots(drawable, stage, sc.settle)
-        if animation and sc.outputs.get("animation", True) and names[0] in drawable:
-            export_animation(sc.robot, results[names[0]], stage / "animation.html")
+            export_plots(drawable, stage, sc.settle, formats)
+        if animation and sc.outputs.get("animation", True) and drawable:
+            export_animation(sc.robot, drawable, stage / "animation.html")
     return metrics
 
 
-def export_plots(results: dict[str, Result], out: Path, settle: float = 0.0) -> list[Path]:
-    """Write the first result's tracking_error.png, command_torque.png and friction.png to
-    ``out``, and controllers_compared.png (max |error| after ``settle`` s) when there are
-    several results; returns the paths."""
-    from .viz.plots import plot_comparison, plot_result, save_figure
-
-    first = next(iter(results))
-    paths = [save_figure(fig, Path(out) / f"{stem}.png")
-             for stem, fig in plot_result(results[first]).items()]
-    if len(results) > 1:
-        paths.append(save_figure(plot_comparison(results, settle), Path(out) / "controllers_compared.png"))
-    return paths
-
-
-def export_animation(robot: Any, result: Result, path: Path) -> Path:
-    """Write the offline meshcat animation of ``result`` on ``robot`` to ``path`` (HTML)."""
-    from .viz.animation import export_animation_html
-
-    return export_animation_html(robot, result, path)
-
-
 def compare(sc: Scenario, controllers: Iterable[str] | None = None) -> dict:
-    """The `compare` JSON: per controller, per joint max/RMS error (SI) and divergence
-    (every controller key is checked before the first run)."""
+    """The `compare` JSON: per controller, per joint max/RMS error (rad or m, after
+    ``settle`` s) and divergence (every controller key is checked before the first run)."""
     names = check_controllers(sc, controllers)
-    out: dict[str, Any] = {"scenario": sc.name, "joints": sc.robot.joint_names, "controllers": {}}
+    out: dict[str, Any] = {"scenario": sc.name, "joints": sc.robot.joint_names,
+                           "joint_types": list(sc.robot.joint_kinds), "settle": sc.settle,
+                           "controllers": {}}
     for name in names:
         out["controllers"][name] = sc.run(name).summary(sc.settle, sc.window,
                                                         extra=("reversal_max_error",))
@@ -226,14 +216,8 @@ def _check_grid(scenario: str, params: dict[str, list[Any]], controller: str | N
         if not isinstance(vals, list) or not vals:
             raise ConfigError(f"--param {k}", vals, "a non-empty list of values")
     sc = load_scenario(scenario)
-    controller = controller or sc.controller_names[0]
-    sc.controller(controller)  # an unknown controller fails now
     keys = list(params)
-    for k in keys:
-        parts = k.split(".")
-        if parts[0] == "controllers" and len(parts) > 2 and parts[1] != controller:
-            raise ConfigError("--param", k, f"the sweep runs controller {controller!r}, so a "
-                              f"gain of {parts[1]!r} changes nothing; use --controller {parts[1]}")
+    controller = swept_controller(sc, keys, controller)
     prefix = f"controllers.{controller}."
     if executor == "batch":
         bad = [k for k in keys if not k.startswith(prefix)]
@@ -259,6 +243,39 @@ def _check_grid(scenario: str, params: dict[str, list[Any]], controller: str | N
     return sc, controller, jobs
 
 
+def swept_controller(sc: Scenario, keys: Iterable[str], controller: str | None = None) -> str:
+    """The controller a sweep of ``keys`` runs: ``controller`` if given, else the one the
+    ``controllers.<key>.*`` parameters name, else the scenario's first. A swept parameter
+    always belongs to the controller run: one naming another controller (than the given
+    one, or than another parameter names), or a controller the scenario does not run, is
+    a ConfigError, never a sweep that changes nothing."""
+    from .errors import close_matches, did_you_mean
+
+    named: dict[str, str] = {}  # controller key -> first parameter naming it
+    for k in keys:
+        parts = k.split(".")
+        if parts[0] == "controllers" and len(parts) > 1:
+            named.setdefault(parts[1], k)
+    for name, k in named.items():
+        if name not in sc.controller_names:
+            raise ConfigError("--param", k, f"scenario {sc.name} runs no controller {name!r}"
+                              f"{did_you_mean(close_matches(name, sc.controller_names))} "
+                              f"(its controllers: {', '.join(sc.controller_names)})")
+    if controller is not None:
+        sc.controller(controller)  # an unknown controller fails now
+        for name, k in named.items():
+            if name != controller:
+                raise ConfigError("--param", k, f"the sweep runs --controller {controller}, so "
+                                  f"a parameter of {name!r} would change nothing; sweep "
+                                  f"{name} (--controller {name}, or no --controller)")
+        return controller
+    if len(named) > 1:
+        raise ConfigError("--param", ", ".join(named.values()), f"names controllers "
+                          f"{' and '.join(map(repr, named))}; a sweep runs one controller: "
+                          "sweep each in its own command")
+    return next(iter(named), sc.controller_names[0])
+
+
 def _with_combo(exc: TdcacError, overrides: dict) -> TdcacError:
     """A ConfigError with the failing combination of swept values named in its message
     (other errors already name the value)."""
@@ -272,7 +289,9 @@ def sweep(scenario: str, params: dict[str, list[Any]], controller: str | None = 
           executor: str = "process", workers: int = 2, scheduler: str | None = None,
           progress: Callable[[int, int], None] | None = None,
           scheduler_timeout: float = DASK_TIMEOUT) -> dict:
-    """Run the cartesian product of ``params`` (dotted keys) on one controller.
+    """Run the cartesian product of ``params`` (dotted keys) on one controller: the one
+    the ``controllers.<key>.*`` parameters name, ``controller``, or the scenario's first
+    (:func:`swept_controller`). Max and RMS |e| per joint are in rad or m (``joint_types``).
 
     Every combination is validated before the first run, the same for every executor: a
     bad value is a ConfigError, never an error row. ``workers``: at most that many
@@ -299,7 +318,7 @@ def sweep(scenario: str, params: dict[str, list[Any]], controller: str | None = 
     else:
         rows = _dask(jobs, scheduler, scheduler_timeout)
     return {"scenario": sc.name, "controller": controller, "joints": sc.robot.joint_names,
-            "params": keys, "runs": rows}
+            "joint_types": list(sc.robot.joint_kinds), "params": keys, "runs": rows}
 
 
 def _process_pool(jobs: list, workers: int, progress: Callable[[int, int], None] | None) -> list:

@@ -9,6 +9,7 @@ the plant inertia it must be compared with is ``M_u(q) = diag(1/g) M(q)``
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -118,9 +119,16 @@ def suggest_mbar(robot: Robot, target: float = 0.9, diagonal: Any = None, sample
     values = np.array([margin(c) for c in grid])
     ok = np.flatnonzero(values <= target)
     if ok.size == 0:
-        raise ConfigError("target", target, f"unreachable for this robot: the best margin on "
-                          f"M_bar = c * {np.round(D, 4).tolist()} is {values.min():.3f} "
-                          f"(c = {grid[values.argmin()]:.3g}); add armature or raise the target")
+        best = float(values.min())
+        reachable = math.ceil(best * 100 + 1e-9) / 100  # the smallest 2-decimal target above
+        fix = (f"raise the target to {reachable:g} or more (tdcac-arm tune --target "
+               f"{reachable:g}; in a scenario with mbar = \"auto\" the key tuning_target = "
+               f"{reachable:g}) or add armature" if reachable < 1 else
+               "no target below 1 is reachable: add armature (robot file, kg*m^2 or kg)")
+        raise ConfigError("target", target, f"Hsia margin {target:g} unreachable for robot "
+                          f"{robot.name}: the best margin on M_bar = c * "
+                          f"{np.round(D, 4).tolist()} is {best:.3f} (c = "
+                          f"{grid[values.argmin()]:.3g}); {fix}")
     lo = grid[ok[-1]]
     hi = grid[ok[-1] + 1] if ok[-1] + 1 < grid.size else lo
     for _ in range(30):  # the margin grows again past its minimum: refine the largest c

@@ -1,4 +1,6 @@
-"""The command line: listings, version, errors as one line with exit 2."""
+"""The command line: listings, version, errors as one line with exit 2 (did-you-mean for a
+near-miss name), strict JSON from every subcommand, tables with units, the controller a
+sweep runs."""
 
 import json
 
@@ -95,6 +97,8 @@ def test_a_bad_sweep_value_is_exit_2_with_every_executor(capsys, executor, value
 
 @pytest.mark.parametrize("argv, needle", [
     (["--param", "controllers.tdc.kp=1,2", "--param", "controllers.tdc.kp=3"], "given twice"),
+    (["--param", "controllers.tdc.kp=1,2", "--param", " controllers.tdc.kp =3"], "given twice"),
+    (["--param", "controllers.tdcac.gamma=1"], "would change nothing"),
     (["--param", "controllers.tdc.nokey=1"], "nokey"),
     (["--param", "controllers.tdc.kp=1", "--workers", "100000"], "--workers"),
     (["--param", "controllers.tdc.kp=1", "--workers", "1e5"], "invalid int value"),
@@ -220,7 +224,10 @@ def test_a_divergence_at_t0_is_reported_everywhere_as_strict_json(capsys, spec, 
     assert "DIVERGED: diverged at t = 0 s on joint 'slider': non-finite command" in text
     assert main(["compare", str(spec), "--json"]) == 0
     assert strict(capsys.readouterr().out)["controllers"]["tdc"]["divergence_detail"]["t"] == 0.0
-    one_line_error(capsys, ["view", str(out / "result.npz")], "holds no sample")
+    one_line_error(capsys, ["view", str(out / "result_tdc.npz")], "holds no sample")
+    assert main(["view", str(out), "--no-animation", "--json"]) == 0  # the folder: tdcac only
+    view = strict(capsys.readouterr().out)
+    assert view["controllers"] == ["tdcac"] and view["skipped"] == ["tdc"]
 
 
 def test_sweep_json_and_sweep_json_file_are_strict(capsys, tmp_path):
@@ -235,4 +242,121 @@ def test_sweep_json_and_sweep_json_file_are_strict(capsys, tmp_path):
     assert d["null_reasons"]["runs[0].params.robot.actuator.voltage_limit"].endswith("(Infinity)")
     bad = d["runs"][1]
     assert bad["diverged"] is True and bad["divergence_detail"]["t"] > 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.json", "sweep.png"]
+
+
+# ------------------------------------------------------------ finding things (issue 13)
+@pytest.mark.parametrize("argv, suggestion", [
+    (["compare", "ur5_reversal"], "did you mean 'ur5_reversals'"),
+    (["tune", "ur55"], "did you mean 'ur5'"),
+    (["compare", "paper_linear_motor", "--controllers", "tdcacc"], "did you mean 'tdcac'"),
+    (["sweep", "ur5_reversals", "--param", "controllers.tdacc.gamma=1"], "did you mean 'tdcac'"),
+])
+def test_a_near_miss_name_gets_a_suggestion_not_a_dump(capsys, argv, suggestion):
+    one_line_error(capsys, argv, suggestion)
+
+
+def test_an_unknown_robot_is_not_a_72_name_dump(capsys):
+    one_line_error(capsys, ["tune", "no_such_robot"], "unknown robot 'no_such_robot'")
+    assert main(["tune", "no_such_robo"]) == 2
+    err = capsys.readouterr().err
+    assert "tdcac-arm list robots" in err and "alex_nub_hands" not in err and len(err) < 200
+
+
+def test_tune_names_the_scenario_key_when_the_target_is_unreachable(capsys):
+    one_line_error(capsys, ["tune", "panda"], "tuning_target")
+    assert main(["tune", "panda", "--target", "0.95", "--samples", "20"]) == 0
+    out = capsys.readouterr().out
+    assert "panda_joint7" in out and "kg*m^2" in out and "rad/s" in out
+
+
+# ----------------------------------------------------- machine output of every subcommand
+def test_list_json_and_text(capsys):
+    for what in ("robots", "scenarios", "controllers", "trajectories"):
+        assert main(["list", what, "--json"]) == 0
+        assert all(isinstance(v, list) for v in strict(capsys.readouterr().out).values())
+    assert main(["list", "scenarios"]) == 0
+    assert "ur5_reversals" in capsys.readouterr().out
+
+
+def test_tune_json_holds_values_and_units(capsys):
+    assert main(["tune", "linear_motor", "--json", "--samples", "10"]) == 0
+    d = strict(capsys.readouterr().out)
+    assert d["joints"] == ["slider"] and d["joint_types"] == ["prismatic"]
+    assert d["mbar_units"] == ["V*s^2/m"] and d["gamma_unit"] == "rad/s" and d["period_unit"] == "s"
+    assert d["hsia"]["norm"] <= 0.9 and len(d["mbar"]) == len(d["eq20_bound"]) == 1
+
+
+def test_paper_json_is_strict_and_holds_the_headline(capsys, monkeypatch, tmp_path):
+    """The reproduction itself is test_paper's; here only what cmd_paper prints."""
+    import types
+
+    import tdcac_arm.paper as paper
+
+    fake = types.SimpleNamespace(tdc_max_error_mm=0.6, tdcac_max_error_mm=0.01,
+                                 coulomb_friction_N=float("nan"), gamma_rad_s=1333.0,
+                                 figures=("fig4.png",))
+    monkeypatch.setattr(paper, "run_paper", lambda out, **kw: fake)
+    assert main(["paper", "--out", str(tmp_path), "--json"]) == 0
+    d = strict(capsys.readouterr().out)
+    assert d["tdc_max_error_mm"] == 0.6 and d["coulomb_friction_N"] is None  # NaN: null
+    assert d["files"] == ["report.md", "paper.json", "fig4.png"] and d["out"] == str(tmp_path)
+
+
+def test_compare_prints_a_table_with_units_also_when_quiet(capsys, spec):
+    assert main(["compare", str(spec), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "max |e| per joint" in out and "RMS e per joint" in out and "{" not in out
+    assert next(line for line in out.splitlines() if "slider" in line).split()[1] == "mm"
+
+
+# ------------------------------------------------------------- the controller swept
+def test_the_readme_sweep_sweeps_the_controller_it_names(capsys):
+    """The README's own sweep command, as printed there: tdcac is run, so rows differ."""
+    from pathlib import Path
+
+    readme = (Path(__file__).parent.parent / "README.md").read_text()
+    line = next(x for x in readme.splitlines() if x.startswith("tdcac-arm sweep "))
+    argv = line.split("[")[0].split()[1:]
+    assert "--controller" not in argv and "ur5_reversals" in argv
+    assert main([*argv, "--json"]) == 0
+    d = strict(capsys.readouterr().out)
+    assert d["controller"] == "tdcac" and len(d["joint_types"]) == 6
+    worst = [max(r["max_abs_error"]) for r in d["runs"]]
+    assert len(set(worst)) == 3 and worst[0] > worst[1]  # gamma 10 tracks worse than 100
+
+
+@pytest.mark.parametrize("params, needle", [
+    (["controllers.tdcac.gamma=1", "controllers.tdc.kp=1"], "a sweep runs one controller"),
+    (["controllers.nope.gamma=1"], "runs no controller 'nope'"),
+])
+def test_a_sweep_of_two_or_of_a_missing_controller_is_refused(capsys, params, needle):
+    argv = ["sweep", "paper_linear_motor"]
+    for p in params:
+        argv += ["--param", p]
+    one_line_error(capsys, argv, needle)
+
+
+def test_a_sweep_prints_the_swept_values_against_each_joint(capsys):
+    assert main(["sweep", "paper_linear_motor", "--param", "controllers.tdcac.gamma=10,1000",
+                 "--param", "duration=0.3", "--executor", "serial"]) == 0
+    out = capsys.readouterr().out
+    assert "sweep of controller tdcac" in out and "max |e| per joint (mm)" in out
+    header = next(line for line in out.splitlines() if "controllers.tdcac.gamma" in line)
+    assert header.split() == ["controllers.tdcac.gamma", "duration", "slider"]
+    rows = [line.split() for line in out.splitlines() if line.strip().startswith(("10 ", "1000 "))]
+    assert [r[0] for r in rows[:2]] == ["10", "1000"] and float(rows[1][2]) < float(rows[0][2])
+
+
+def test_an_unknown_name_message_is_deduplicated_grouped_and_short():
+    from tdcac_arm.errors import UnknownNameError
+
+    many = [f"robot_{i}" for i in range(70)]
+    e = UnknownNameError("robot", "ur55", ["ur5", "panda", "ur5", *many],
+                         groups={"bundled": ["panda", "ur5"], "example-robot-data": ["ur5", *many]})
+    assert e.suggestions[0] == "ur5" and e.valid.count("ur5") == 1
+    assert str(e) == ("unknown robot 'ur55'; did you mean 'ur5'? (bundled: panda, ur5; 71 "
+                      "example-robot-data names: tdcac-arm list robots)")
+    assert str(UnknownNameError("joint", "j11", ["j1", "j2", "j1"])) == \
+        "unknown joint 'j11'; did you mean 'j1'? (valid: j1, j2)"
+    assert str(UnknownNameError("joint", "x", ["j1", "j2"])) == "unknown joint 'x'; valid: j1, j2"

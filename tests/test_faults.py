@@ -3,7 +3,7 @@ moments leave ``--out`` holding the complete old set or the complete new set, by
 byte; leftovers of a killed run are cleaned by the next one; two runs into one folder do
 not interleave.
 
-The old set is the linear motor with controllers tdc and tdcac (result.npz,
+The old set is the linear motor with controllers tdc and tdcac (result_tdc.npz,
 result_tdcac.npz, ...); the new set another scenario with tdcac only, so the file lists
 differ and a mixed folder cannot pass as either. Runs are short (0.4 s simulated, no
 animation, whose HTML is not byte-reproducible); the whole module takes ~35 s on two cores.
@@ -58,7 +58,7 @@ def sets(tmp_path_factory):
         assert proc.returncode == 0, err
         wall = time.monotonic() - t0
     old, new = snapshot(d / "ref_old"), snapshot(d / "ref_new")
-    assert "result_tdcac.npz" in old and "result_tdcac.npz" not in new
+    assert "result_tdc.npz" in old and "result_tdc.npz" not in new
     return d, new_spec, old, new, wall
 
 
@@ -147,7 +147,7 @@ def test_leftovers_of_a_killed_run_are_cleaned_by_the_next(sets):
     shutil.copytree(d / "ref_old", out)
     stage = d / ".stale.new-deadbeef"  # as a SIGKILL while writing leaves them
     stage.mkdir()
-    (stage / "result.npz").write_bytes(b"half")
+    (stage / "result_tdcac.npz").write_bytes(b"half")
     (out / ".metrics.json.123-abcd0123.tmp.json").write_text("{")
     proc = start(new_spec, out, "--controllers", "tdcac")
     assert proc.wait(timeout=120) == 0

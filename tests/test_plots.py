@@ -19,7 +19,8 @@ from tdcac_arm.scenario import load_scenario
 from tdcac_arm.viz import paper_figures
 from tdcac_arm.viz.plots import (REVERSAL_LABEL, line_style, plot_command_torque,
                                  plot_comparison, plot_friction, plot_friction_velocity,
-                                 plot_result, plot_sweep, plot_tracking_error, save_figure)
+                                 plot_result, plot_tracking_error, save_figure)
+from tdcac_arm.viz.sweeps import plot_sweep
 
 
 def _runs(scenario, duration, names=None, **overrides):

@@ -221,3 +221,81 @@ def test_a_run_diverged_at_t0_has_null_metrics_with_a_reason():
     assert row["max_abs_error"] == [None, None] and row["null_reason"] == m.null_reason
     assert row["divergence_detail"] == {"t": 0.0, "joint": "a",
                                         "reason": "non-finite command or state"}
+
+
+# ------------------------------------------------------------------ Jupyter display
+def _cells(page: str) -> list[list[str]]:
+    """The table's rows (header first) as lists of cell texts, parsed like a browser."""
+    from html.parser import HTMLParser
+
+    rows: list[list[str]] = []
+    inside = [False]
+
+    class P(HTMLParser):
+        def handle_starttag(self, tag, attrs):
+            if tag == "tr":
+                rows.append([])
+            elif tag in ("td", "th"):
+                rows[-1].append("")
+                inside[0] = True
+
+        def handle_endtag(self, tag):
+            if tag in ("td", "th"):
+                inside[0] = False
+
+        def handle_data(self, d):
+            if inside[0]:
+                rows[-1][-1] += d
+
+    P().feed(page)
+    return rows
+
+
+def test_result_html_table_units_by_joint_kind():
+    r = synthetic()
+    r.metadata.update(controller={"name": "tdcac"}, duration=1.0, scenario="s",
+                      robot={"name": "two", "joint_types": ["revolute", "prismatic"]})
+    page = r._repr_html_()
+    assert "controller <b>tdcac</b>" in page and "robot <b>two</b>" in page
+    assert "scenario <b>s</b>" in page and "duration <b>1 s</b>" in page
+    assert "samples <b>11</b>" in page and "diverged" not in page
+    # joint a: max |e| 5 rad = 5000 mrad; RMS over all 11 samples; joint b in mm
+    rms = np.sqrt((E**2).mean(axis=0)) * 1e3
+    assert _cells(page) == [["joint", "kind", "max |e|", "RMS e"],
+                            ["a", "revolute", "5000 mrad", f"{rms[0]:.4g} mrad"],
+                            ["b", "prismatic", "9000 mm", f"{rms[1]:.4g} mm"]]
+
+
+def test_result_html_defaults_escaping_and_divergence():
+    r = synthetic(diverged=DivergenceError(0.9, "a<b>", "|error| 2 > bound 1 & \"x\""))
+    r.metadata["controller"] = {"name": "<script>alert('x')</script>"}
+    page = r._repr_html_()
+    assert "<script>" not in page and "&lt;script&gt;alert(&#x27;x&#x27;)" in page
+    assert "robot <b>?</b>" in page and "duration <b>1 s</b>" in page  # from t
+    assert "diverged at t = 0.9 s, joint a&lt;b&gt;: |error| 2 &gt; bound 1 &amp; &quot;x&quot;" \
+        in page
+    assert [row[1:2] for row in _cells(page)[1:]] == [["revolute"], ["revolute"]]  # no record
+    assert page.isascii()  # non-ASCII (N·m) as character references
+    # no sample: n/a, and the reason
+    empty = Result(**{k: getattr(r, k)[:0] for k in (
+        "t", "q", "qdot", "q_ref", "qdot_ref", "command", "applied_command", "applied_torque",
+        "friction_torque")}, joint_names=["a", "b"],
+        diverged=DivergenceError(0.0, "a", "non-finite command or state"))
+    page = empty._repr_html_()
+    assert _cells(page)[1] == ["a", "revolute", "n/a", "n/a"]
+    assert "duration <b>?</b>" in page and "no sample" in page and "diverged at t = 0 s" in page
+
+
+def test_metrics_html_table():
+    m = synthetic().metrics(settle=0.25)
+    page = m._repr_html_()
+    rows = _cells(page)
+    assert rows[0] == ["joint", "max |e|", "RMS e", "max |e| near reversals", "RMS effort",
+                       "command TV"]
+    assert rows[1][0] == "a" and rows[1][1] == f"{m.max_abs_error[0]:.4g}"
+    assert rows[2][5] == "0" and "after t = 0.25 s" in page and page.isascii()
+    empty = Result(**{k: getattr(synthetic(), k)[:0] for k in (
+        "t", "q", "qdot", "q_ref", "qdot_ref", "command", "applied_command", "applied_torque",
+        "friction_torque")}, joint_names=["a", "b"]).metrics()
+    assert _cells(empty._repr_html_())[1][1:] == ["n/a"] * 5
+    assert "no sample" in empty._repr_html_()

@@ -50,13 +50,13 @@ def short_run(tmp_path_factory):
 def test_run_outputs_writes_the_documented_files(short_run):
     _, out, metrics = short_run
     assert sorted(p.name for p in out.iterdir()) == [
-        "metrics.csv", "metrics.json", "result.npz", "result_tdcac.npz"]  # no plots, no html
+        "metrics.csv", "metrics.json", "result_tdc.npz", "result_tdcac.npz"]  # no plots, no html
     assert list(metrics) == ["tdc", "tdcac"]
 
 
-def test_result_files_hold_the_first_and_the_other_controllers(short_run):
+def test_result_files_hold_each_controller_under_its_key(short_run):
     sc, out, _ = short_run
-    first, other = Result.load(out / "result.npz"), Result.load(out / "result_tdcac.npz")
+    first, other = Result.load(out / "result_tdc.npz"), Result.load(out / "result_tdcac.npz")
     assert first.metadata["controller_key"] == "tdc" and other.metadata["controller_key"] == "tdcac"
     assert first.metadata["scenario"] == "short_motor" and first.metadata["duration"] == 0.3
     assert len(first.t) == 300 and first.diverged is None
@@ -68,7 +68,7 @@ def test_metrics_json_is_the_metrics_of_the_saved_results(short_run):
     sc, out, metrics = short_run
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["scenario"] == "short_motor" and doc["controllers"] == metrics
-    for name, file in (("tdc", "result.npz"), ("tdcac", "result_tdcac.npz")):
+    for name, file in (("tdc", "result_tdc.npz"), ("tdcac", "result_tdcac.npz")):
         expected = Result.load(out / file).metrics(settle=sc.settle, window=sc.window).to_dict()
         assert doc["controllers"][name] == expected
         assert doc["controllers"][name]["settle"] == 0.1 and doc["controllers"][name]["joints"] == [
@@ -108,15 +108,15 @@ def test_metrics_csv_has_one_row_per_controller_and_joint():
     assert [float(r[2]) for r in list(csv.reader(io.StringIO(odd)))[1:]] == [0.1 + 0.2, 1 / 3]
 
 
-def test_run_outputs_with_a_chosen_controller_writes_it_as_result_npz(tmp_path):
+def test_run_outputs_with_a_chosen_controller_writes_its_result_under_its_key(tmp_path):
     spec = tmp_path / "short.toml"
     spec.write_text(TINY)
     metrics = run_outputs(load_scenario(spec), tmp_path / "o", ["tdcac"], plots=False,
                           animation=False)
     assert list(metrics) == ["tdcac"]
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [
-        "metrics.csv", "metrics.json", "result.npz"]
-    assert Result.load(tmp_path / "o" / "result.npz").metadata["controller_key"] == "tdcac"
+        "metrics.csv", "metrics.json", "result_tdcac.npz"]
+    assert Result.load(tmp_path / "o" / "result_tdcac.npz").metadata["controller_key"] == "tdcac"
 
 
 def test_divergence_is_typed_and_reported_in_compare():
@@ -139,6 +139,7 @@ def test_compare_is_the_summary_of_each_run(short_run):
     sc, _, metrics = short_run
     d = compare(sc, ["tdcac"])
     assert d["scenario"] == "short_motor" and d["joints"] == ["slider"]
+    assert d["joint_types"] == ["prismatic"] and d["settle"] == 0.1
     row = d["controllers"]["tdcac"]
     assert set(row) == {"max_abs_error", "rms_error", "reversal_max_error", "diverged"}
     for k in ("max_abs_error", "rms_error", "reversal_max_error"):
@@ -212,7 +213,8 @@ def test_a_bad_sweep_value_fails_before_any_run_with_every_executor(no_runs, exe
 @pytest.mark.parametrize("params, needle", [
     ({"controllers.tdc.bogus": [1.0]}, "bogus"),
     ({"bogus.key": [1.0]}, "unknown top-level key"),
-    ({"controllers.tdcac.gamma": [1.0]}, "use --controller tdcac"),
+    ({"controllers.tdcac.gamma": [1.0]}, "would change nothing"),
+    ({"controllers.tdcac": [1.0]}, "would change nothing"),
     ({"controllers.tdc.kp": []}, "non-empty list"),
     ({"controllers.tdc.kp": list(range(101)), "controllers.tdc.kd": list(range(100))},
      "at most 10000 runs"),
@@ -220,6 +222,44 @@ def test_a_bad_sweep_value_fails_before_any_run_with_every_executor(no_runs, exe
 def test_an_unknown_useless_or_huge_sweep_fails_before_any_run(no_runs, params, needle):
     with pytest.raises(ConfigError, match=needle):
         runner.sweep("paper_linear_motor", params, "tdc", executor="serial")
+
+
+# ------------------------------------- the controller a sweep runs is the one it names
+@pytest.fixture(scope="module")
+def motor_scenario():
+    return load_scenario("paper_linear_motor")
+
+
+@pytest.mark.parametrize("keys, given, swept", [
+    (["controllers.tdcac.gamma"], None, "tdcac"),
+    (["controllers.tdcac.gamma", "controllers.tdcac.kp", "duration"], None, "tdcac"),
+    (["controllers.tdcac.gamma"], "tdcac", "tdcac"),
+    (["duration"], None, "tdc"),  # no controller named: the first
+    (["duration"], "tdcac", "tdcac"),
+])
+def test_the_swept_controller_is_the_one_named(motor_scenario, keys, given, swept):
+    assert runner.swept_controller(motor_scenario, keys, given) == swept
+
+
+@pytest.mark.parametrize("keys, given, needle", [
+    (["controllers.tdcac.gamma", "controllers.tdc.kp"], None, "a sweep runs one controller"),
+    (["controllers.tdcac.gamma"], "tdc", "would change nothing"),
+    (["controllers.tdcacc.gamma"], None, "did you mean 'tdcac'"),
+    (["controllers.pid.kp"], None, "runs no controller 'pid'"),
+])
+def test_a_parameter_of_another_or_a_missing_controller_is_refused(motor_scenario, keys, given,
+                                                                  needle):
+    with pytest.raises(ConfigError, match=needle):
+        runner.swept_controller(motor_scenario, keys, given)
+
+
+def test_a_sweep_without_controller_runs_the_named_one(no_runs, monkeypatch):
+    seen = []
+    monkeypatch.setattr(runner, "_job", lambda job: seen.append(job[2]) or {"params": job[1]})
+    d = runner.sweep("paper_linear_motor", {"controllers.tdcac.gamma": [10.0, 100.0]},
+                     executor="serial")
+    assert d["controller"] == "tdcac" and seen == ["tdcac", "tdcac"]
+    assert d["joint_types"] == ["prismatic"] and d["joints"] == ["slider"]
 
 
 @pytest.mark.parametrize("workers", [0, -1, 100000, 2.0, True, "2"])
@@ -279,12 +319,12 @@ def test_a_rerun_replaces_the_folder_and_honours_csv_false(tmp_path):
     spec.write_text(TINY)
     out = tmp_path / "o"
     run_outputs(load_scenario(spec), out, plots=False, animation=False)
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.csv", "metrics.json", "result.npz",
-                                                    "result_tdcac.npz"]
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.csv", "metrics.json",
+                                                    "result_tdc.npz", "result_tdcac.npz"]
     spec.write_text(TINY.replace(
         'name = "short_motor"', 'name = "short_motor"\noutputs = { csv = false }'))
     run_outputs(load_scenario(spec), out, ["tdcac"], plots=False, animation=False)
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "result.npz"]
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "result_tdcac.npz"]
 
 
 # ---------------------------------------------------- a run that diverges at t = 0

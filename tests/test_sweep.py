@@ -43,3 +43,15 @@ def test_sweep_reports_divergence(capsys):
     assert rc == 0
     d = json.loads(capsys.readouterr().out)
     assert [r["diverged"] for r in d["runs"]] == [False, True]
+
+
+def test_sweep_out_writes_the_json_and_the_sweep_plot_in_every_format(tmp_path, capsys):
+    rc = main(["sweep", "paper_linear_motor", "--param", "controllers.tdcac.gamma=10,1000",
+               "--param", "duration=0.3", "--executor", "serial", "--out", str(tmp_path),
+               "--formats", "png,svg"])
+    assert rc == 0
+    assert "sweep.json, sweep.png, sweep.svg" in capsys.readouterr().out
+    d = json.loads((tmp_path / "sweep.json").read_text())
+    assert d["controller"] == "tdcac" and d["joint_types"] == ["prismatic"]
+    svg = (tmp_path / "sweep.svg").read_text()
+    assert "gamma" in svg and "mm" in svg  # the swept value's label, the error unit

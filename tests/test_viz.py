@@ -126,7 +126,7 @@ def test_motor_html(motor, motor_run, motor_html):
     assert "<title>linear_motor - tdcac</title>" in page
     assert "prismatic motion shown x5" in page
     tracks = animation_tracks(page)
-    mover = tracks["/meshcat/robot/visuals/mover_0"]
+    mover = tracks["/meshcat/controllers/tdcac/robot/visuals/mover_0"]
     ghost = tracks["/meshcat/reference/visuals/mover_0"]
     assert "/meshcat/reference/visuals/rail_0" not in tracks  # fixed parts: no ghost
     # 2 s at 30 fps: frames at 0, 1/30, ... up to the last sample (t = 1.999 s)
@@ -146,30 +146,36 @@ def test_ur5_html(ur5, ur5_run, ur5_html):
     page = check_page(ur5_html, 2_000_000)
     assert "reference path of frame tool0" in page
     tracks = animation_tracks(page)
-    robot = sorted(p for p in tracks if p.startswith("/meshcat/robot/visuals/"))
+    robot = sorted(p for p in tracks if p.startswith("/meshcat/controllers/tdcac/robot/visuals/"))
     ghost = sorted(p for p in tracks if p.startswith("/meshcat/reference/visuals/"))
-    assert len(robot) == 7 and len(ghost) == 6  # the ghost has no base link
-    wrist = np.array(tracks["/meshcat/robot/visuals/wrist_3_link_0"][".position"])
+    error = sorted(p for p in tracks if p.startswith("/meshcat/controllers/tdcac/error/visuals/"))
+    assert len(robot) == 7 and len(ghost) == len(error) == 6  # the ghosts have no base link
+    wrist = np.array(tracks["/meshcat/controllers/tdcac/robot/visuals/wrist_3_link_0"][".position"])
     assert wrist.shape == (30, 3)
     assert np.ptp(wrist, axis=0).max() > 0.02  # the arm moves
     # each mesh is stored once: the ghost clones the robot's meshes in the page
     objects = [c for c in scene_commands(page) if c.get("type") == "set_object"]
-    assert not [c for c in objects if c["path"].startswith("/meshcat/reference/visuals")]
-    assert sum(1 for c in objects if c["path"].startswith("/meshcat/robot/visuals")) == 7
+    assert not [c for c in objects if "/visuals/" in c["path"]
+                and not c["path"].startswith("/meshcat/controllers/tdcac/robot/visuals")]
+    assert sum(1 for c in objects if c["path"].startswith("/meshcat/controllers/tdcac/robot/visuals")) == 7
 
 
 def test_export_options(motor, motor_run, out_dir):
     p = export_animation_html(motor, motor_run, out_dir / "plain.html", fps=10,
-                              show_reference=False, max_frames=8, prismatic_scale=1.0)
+                              show_reference=False, show_error=False, max_frames=8,
+                              prismatic_scale=1.0)
     page = p.read_text(encoding="utf-8")
     tracks = animation_tracks(page)
-    assert set(tracks) == {"/meshcat/robot/visuals/rail_0", "/meshcat/robot/visuals/mover_0"}
-    x = np.array(tracks["/meshcat/robot/visuals/mover_0"][".position"])[:, 0]
+    assert set(tracks) == {"/meshcat/controllers/tdcac/robot/visuals/rail_0",
+                           "/meshcat/controllers/tdcac/robot/visuals/mover_0"}
+    x = np.array(tracks["/meshcat/controllers/tdcac/robot/visuals/mover_0"][".position"])[:, 0]
     assert len(x) == 8  # capped: 20 frames at 10 fps would be needed
     assert x.max() == pytest.approx(motor_run.q.max(), abs=2e-4)  # true scale
     caption = re.search(r'<div id="tdcac-caption"[^>]*>(.*?)</div>', page, re.S).group(1)
     assert "linear_motor" in caption
     assert "prismatic motion shown" not in caption and "reference" not in caption
+    assert "magnified" not in caption and "tdcac-colorbar" not in caption  # show_error=False
+    assert "tdcac-controller" not in caption  # one run: no selector
 
 
 def test_frame_sampling_and_scaling(motor, motor_run):
@@ -197,6 +203,12 @@ def test_bad_arguments(motor, motor_run, ur5_run, tmp_path):
         export_animation_html(motor, ur5_run, tmp_path / "x.html")
     with pytest.raises(ConfigError, match="realtime"):
         serve_live(motor, motor_run, realtime=0)
+    with pytest.raises(ConfigError, match="error_magnification"):
+        export_animation_html(motor, motor_run, tmp_path / "x.html", error_magnification=0)
+    with pytest.raises(ConfigError, match="at least one result"):
+        export_animation_html(motor, {}, tmp_path / "x.html")
+    with pytest.raises(ConfigError, match="controller"):
+        serve_live(motor, {"a": motor_run}, controller="b", wait_for_browser=False, hold=False)
     assert not (tmp_path / "x.html").exists()
 
 
@@ -384,7 +396,7 @@ def test_an_unusable_mesh_is_left_out_with_one_warning(tmp_path, motor_run, mesh
     assert len(messages) == 1 and mesh in messages[0] and "\n" not in messages[0], messages
     page = check_page(path, 100_000)
     tracks = animation_tracks(page)
-    assert "/meshcat/robot/visuals/rail_0" in tracks  # the other parts are drawn
+    assert "/meshcat/controllers/tdcac/robot/visuals/rail_0" in tracks  # the other parts are drawn
     assert not [p for p in tracks if "mover" in p]
 
 
@@ -474,8 +486,9 @@ def test_browser_renders_robot_and_animation(motor_run, motor_html, ur5_html, tm
         "motor_start": motor_html.as_uri() + "#t=0",
         "motor_peak": motor_html.as_uri() + f"#t={t_peak:.3f}",
         "ur5": ur5_html.as_uri() + "#t=0.5",
-        "ur5_hidden": ur5_html.as_uri() + "#t=0.5&hide=robot,reference",
+        "ur5_hidden": ur5_html.as_uri() + "#t=0.5&hide=robot,reference,error",
     }, tmp_path)
+    shots = {name: img[170:] for name, img in shots.items()}  # below the caption (colour bar)
     empty = shots["ur5_hidden"]
     # meshcat's background gradient is drawn with WebGL: light blue top, dark blue bottom
     if np.abs(empty[20].mean(axis=0) - empty[-20].mean(axis=0)).max() < 0.1:

@@ -18,6 +18,8 @@ _LAZY = {
     "plot_tracking_error": "plots",
     "plot_command_torque": "plots",
     "plot_friction": "plots",
+    "plot_friction_velocity": "plots",
+    "plot_sweep": "sweeps",
     "plot_result": "plots",
     "plot_comparison": "plots",
     "save_figure": "plots",

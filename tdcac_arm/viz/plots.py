@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["plot_tracking_error", "plot_command_torque", "plot_friction", "plot_friction_velocity",
-           "plot_result", "plot_comparison", "plot_sweep", "save_figure", "joint_units",
+           "plot_result", "plot_comparison", "save_figure", "joint_units",
            "JointUnits", "line_style", "new_figure", "figure_of", "REVERSAL_LABEL"]
 
 # Okabe & Ito (2008), yellow last (weak on white); each colour has its own dash pattern.
@@ -400,6 +400,3 @@ def plot_comparison(results: Mapping[str, Result], settle: float = 0.0,
         ax.legend(handles, labels, loc="best", framealpha=0.85, fontsize=7, **kw)
     return fig
 
-
-# the sweep plot lives in .sweeps (this module's size); re-exported so every plot imports from here
-from .sweeps import plot_sweep  # noqa: E402

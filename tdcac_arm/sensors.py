@@ -28,6 +28,7 @@ from .errors import ConfigError
 __all__ = ["Encoder", "DifferenceEstimator", "MAX_DELAY"]
 
 MAX_DELAY = 10**6  # samples (1000 s at 1 kHz); the delay line is a deque of that many readings
+MIN_RESOLUTION = 1e-15  # rad or m: far below any encoder (2^48 counts/rev is 2e-14 rad)
 
 
 @dataclass(frozen=True)
@@ -57,8 +58,11 @@ class Encoder:
                 or not float(delay).is_integer() or not 0 <= delay <= MAX_DELAY:
             raise ConfigError("sensor.delay", delay, "an integer number of samples, 0 to "
                               f"{MAX_DELAY} (the delay line holds one reading per sample)")
-        return cls(per_joint("sensor.resolution", resolution, n, min_value=0.0),
-                   per_joint("sensor.noise_std", noise_std, n, min_value=0.0), int(delay))
+        res = per_joint("sensor.resolution", resolution, n, min_value=0.0)
+        if ((res > 0) & (res < MIN_RESOLUTION)).any():
+            raise ConfigError("sensor.resolution", resolution, f"0 (ideal sensor) or >= "
+                              f"{MIN_RESOLUTION:g} rad or m (1 / resolution must stay finite)")
+        return cls(res, per_joint("sensor.noise_std", noise_std, n, min_value=0.0), int(delay))
 
     @classmethod
     def from_dict(cls, n: int, spec: dict) -> "Encoder":
@@ -79,6 +83,9 @@ class Encoder:
 
     def __post_init__(self) -> None:
         res = self.resolution
+        if ((res > 0) & (res < MIN_RESOLUTION)).any():
+            raise ConfigError("sensor.resolution", res.tolist(), f"0 (ideal sensor) or >= "
+                              f"{MIN_RESOLUTION:g} rad or m")
         object.__setattr__(self, "_noisy", bool(self.noise_std.any()))
         object.__setattr__(self, "_quant", "all" if (res > 0).all() else
                            "some" if res.any() else "none")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
 import threading
@@ -62,13 +63,37 @@ def _check(field: str, value: Any, lo: float, hi: float, what: str) -> None:
         raise ConfigError(field, value, f"{what} from {lo:g} to {hi:g}")
 
 
-def _out_folder(out: str | None) -> Any:
-    """The locked output folder of a command writing single files there, or no folder."""
+def _out_transaction(out: str | None, owned: Sequence[str]) -> Any:
+    """The staging folder of ``out``'s transaction (replaced as a whole, like `run`'s;
+    the user's files are kept), or no folder."""
     import contextlib
 
-    from .io import output_folder
+    from .io import output_transaction
 
-    return output_folder(out) if out else contextlib.nullcontext()
+    return output_transaction(out, owned) if out else contextlib.nullcontext()
+
+
+def _serve_live(robot: Any, results: Any) -> None:
+    """The live viewer until a browser is done; Ctrl-C or SIGTERM (which the viewer takes
+    as its end) then still exits 130 or 143 with one line."""
+    from .viz.live import serve_live
+
+    got: list[int] = []
+    handled = threading.current_thread() is threading.main_thread()
+
+    def on_signal(signum: int, frame: Any) -> NoReturn:
+        got.append(signum)
+        raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+
+    old = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)} \
+        if handled else {}
+    try:
+        serve_live(robot, results)
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+    if got:
+        raise Terminated if got[-1] == signal.SIGTERM else KeyboardInterrupt
 
 
 def _formats(text: str | None) -> tuple[str, ...]:
@@ -128,7 +153,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.live and args.json:
         raise ConfigError("--live", True, "cannot be combined with --json (the live viewer "
                           "waits for a browser and prints its URL; --json prints only JSON)")
+    from .io import check_out
+
     formats = _formats(args.formats)
+    check_out(args.out)
     sc = load_scenario(args.scenario)
     names = check_controllers(sc, args.controllers.split(",") if args.controllers is not None
                               else None)
@@ -149,26 +177,27 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(files_text(Path(args.out), files))
     if args.live:
         from .result import Result
-        from .viz.live import serve_live
 
-        serve_live(sc.robot, {n: Result.load(Path(args.out) / f"result_{n}.npz") for n in names
-                              if metrics[n]["max_abs_error"][0] is not None})  # shows the first
+        _serve_live(sc.robot, {n: Result.load(Path(args.out) / f"result_{n}.npz") for n in names
+                               if metrics[n]["max_abs_error"][0] is not None})  # shows the first
     return 0
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """`compare SCENARIO`: max and RMS |e| per joint per controller (tables in mrad or mm;
     JSON in rad or m); with ``--out DIR`` also DIR/compare.json."""
-    from .runner import check_controllers, compare, write_json
+    from .io import check_out
+    from .runner import COMPARE_OUTPUTS, check_controllers, compare, write_json
     from .scenario import load_scenario
 
+    out = None if args.out is None else check_out(args.out)
     sc = load_scenario(args.scenario)
     names = check_controllers(sc, args.controllers.split(",") if args.controllers is not None
                               else None)
-    with _out_folder(args.out) as out:
+    with _out_transaction(args.out, COMPARE_OUTPUTS) as stage:
         data = compare(sc, names)
-        if out is not None:
-            write_json(out / "compare.json", data)
+        if stage is not None:
+            write_json(stage / "compare.json", data)
     if args.json:
         print(_dumps(data))
     else:
@@ -200,18 +229,26 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """`sweep SCENARIO --param KEY=V1,V2`: the cartesian product of parameter values on the
     controller the parameters name; with ``--out DIR`` also DIR/sweep.json and the plot."""
     from .exports import export_sweep
-    from .runner import sweep
+    from .io import check_out
+    from .runner import DASK_TIMEOUT, SWEEP_OUTPUTS, sweep
 
     params = _params(args.param)
     formats = _formats(args.formats)
-    _check("--scheduler-timeout", args.scheduler_timeout, 0.1, 3600, "seconds")
-    with _out_folder(args.out) as out:
+    if args.executor != "dask":
+        for opt, value in (("--scheduler", args.scheduler),
+                           ("--scheduler-timeout", args.scheduler_timeout)):
+            if value is not None:
+                raise ConfigError(opt, value, f"is for --executor dask only (this sweep runs "
+                                  f"with --executor {args.executor})")
+    timeout = DASK_TIMEOUT if args.scheduler_timeout is None else args.scheduler_timeout
+    _check("--scheduler-timeout", timeout, 0.1, 3600, "seconds")
+    out = None if args.out is None else check_out(args.out)
+    with _out_transaction(args.out, SWEEP_OUTPUTS) as stage:
         with Progress(args.quiet, "sweep") as bar:
             data = sweep(args.scenario, params, args.controller, executor=args.executor,
                          workers=args.workers, scheduler=args.scheduler,
-                         progress=lambda i, n: bar.set(i, n),
-                         scheduler_timeout=args.scheduler_timeout)
-        files = [p.name for p in export_sweep(data, out, formats)] if out is not None else []
+                         progress=lambda i, n: bar.set(i, n), scheduler_timeout=timeout)
+        files = [p.name for p in export_sweep(data, stage, formats)] if stage is not None else []
     if args.json:
         print(_dumps(data))
     else:
@@ -258,17 +295,25 @@ def cmd_view(args: argparse.Namespace) -> int:
     """`view RESULT.npz|RUN_DIR ...`: re-export the plots (every result overlaid) and the
     animation of saved results."""
     from .exports import export_animation, export_plots, load_results, result_robot
-    from .io import ensure_dir, folder_lock
+    from .io import check_out, output_folder, output_transaction, replaces_cwd
+    from .runner import VIEW_OUTPUTS
 
     formats = _formats(args.formats)
+    if args.out is not None:
+        check_out(args.out, whole=False)
     results, skipped = load_results(args.results)
     robot = None if args.no_animation else result_robot(next(iter(results.values())))
     first = Path(args.results[0])
-    with folder_lock(args.out or (first if first.is_dir() else first.resolve().parent)) as out:
-        ensure_dir(out)
-        files = [p.name for p in export_plots(results, out, formats=formats)]
+    target = args.out or (first if first.is_dir() else first.resolve().parent)
+    # replaced as a whole (the results and the user's files in it are kept), except the
+    # current folder, which cannot be: there each file is replaced on its own
+    folder = output_folder(target) if replaces_cwd(target) else \
+        output_transaction(target, VIEW_OUTPUTS)
+    with folder as stage:
+        files = [p.name for p in export_plots(results, stage, formats=formats)]
         if robot is not None:
-            files.append(export_animation(robot, results, out / "animation.html").name)
+            files.append(export_animation(robot, results, stage / "animation.html").name)
+    out = Path(os.path.abspath(target))
     if args.json:
         print(_dumps({"out": str(out), "controllers": list(results), "skipped": skipped,
                       "files": files, "animation": robot is not None}))
@@ -338,8 +383,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--executor", default="process", choices=["process", "serial", "dask", "batch"],
                     help="batch: step runs that differ only in controller gains together")
     sp.add_argument("--scheduler", help="dask scheduler address, e.g. tcp://127.0.0.1:8786")
-    sp.add_argument("--scheduler-timeout", type=float, default=10.0,
-                    help="seconds to connect to the dask scheduler (default 10)")
+    sp.add_argument("--scheduler-timeout", type=float, default=None,
+                    help="seconds to connect to the dask scheduler (default 10; dask only)")
     sp.add_argument("--workers", type=int, default=2,
                     help="processes (process) or threads (batch), 1-256; at most the CPU count "
                     "are used")
@@ -368,15 +413,64 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _safe_streams() -> None:
+    """stdout and stderr never fail on a character their encoding lacks (a scenario name
+    under PYTHONIOENCODING=ascii): it is printed as a backslash escape."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")  # type: ignore[union-attr]
+        except (AttributeError, ValueError, OSError):  # replaced or closed stream
+            pass
+
+
+def _one_line_warnings() -> Any:
+    """Python warnings (ours, numpy's, matplotlib's) as one line each,
+    ``tdcac-arm: warning: MESSAGE``, without source lines or paths; each once."""
+    import contextlib
+    import warnings
+
+    @contextlib.contextmanager
+    def scope() -> Any:
+        old_format = warnings.formatwarning
+        with warnings.catch_warnings():  # the filters are left as they are
+            seen: set[str] = set()
+            old_show = warnings.showwarning
+
+            def show(message: Any, category: Any, filename: str, lineno: int,
+                     file: Any = None, line: Any = None) -> None:
+                text = " ".join(str(message).split())
+                if text in seen:
+                    return
+                seen.add(text)
+                close_bars()
+                try:
+                    print(f"tdcac-arm: warning: {text}", file=file or sys.stderr)
+                except (OSError, ValueError):
+                    pass
+
+            warnings.formatwarning = lambda message, *a, **k: \
+                f"tdcac-arm: warning: {' '.join(str(message).split())}\n"
+            warnings.showwarning = show
+            try:
+                yield
+            finally:
+                warnings.showwarning = old_show
+                warnings.formatwarning = old_format
+
+    return scope()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 I/O failure, 2 user error,
     130 interrupted, 143 terminated)."""
+    _safe_streams()
     parser = build_parser()
     args = parser.parse_args(argv)
     handled = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if handled else None
     try:
-        return int(args.func(args) or 0)
+        with _one_line_warnings():
+            return int(args.func(args) or 0)
     except TdcacError as exc:
         close_bars()
         print(f"tdcac-arm: error: {' '.join(str(exc).split())}", file=sys.stderr)

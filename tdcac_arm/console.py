@@ -117,11 +117,16 @@ def after_settle(settle: float) -> str:
 
 
 def owned_files(out: Path, patterns: Sequence[str]) -> list[str]:
-    """The files of ``out`` a command owns (``patterns``), sorted."""
+    """The files of ``out`` a command owns (``patterns``) and wrote (listed in the folder's
+    manifest, where it has one: a user's ``result_mine.npz`` is not listed), sorted."""
     import fnmatch
 
+    from .io import read_manifest
+
+    listed = read_manifest(out)
     return sorted(p.name for p in out.iterdir()
-                  if any(fnmatch.fnmatchcase(p.name, pat) for pat in patterns))
+                  if any(fnmatch.fnmatchcase(p.name, pat) for pat in patterns)
+                  and (listed is None or p.name in listed))
 
 
 def files_text(out: Path, files: Sequence[str]) -> str:

@@ -7,6 +7,7 @@ user can fix the input without reading the source.
 from __future__ import annotations
 
 import difflib
+import reprlib
 from typing import Any, Iterable, Mapping
 
 __all__ = [
@@ -18,6 +19,7 @@ __all__ = [
     "FormatError",
     "close_matches",
     "did_you_mean",
+    "short_repr",
 ]
 
 
@@ -30,7 +32,7 @@ class ConfigError(TdcacError, ValueError):
 
     def __init__(self, field: str, value: Any, allowed: str) -> None:
         self.field, self.value, self.allowed = field, value, allowed
-        super().__init__(f"{field} = {value!r} is invalid: {allowed}")
+        super().__init__(f"{shorten(str(field))} = {short_repr(value)} is invalid: {allowed}")
 
 
 class UnknownNameError(TdcacError, KeyError):
@@ -49,14 +51,37 @@ class UnknownNameError(TdcacError, KeyError):
                                         if groups else {"": names})
         self.kind, self.name = kind, name
         self.valid = sorted(set(names).union(*listed.values()))
-        self.suggestions = close_matches(name, self.valid)
+        self.suggestions = close_matches(str(name)[:MAX_REPR], self.valid)
         valid_text = _valid_text(kind, listed)
         hint = (f"{did_you_mean(self.suggestions)} ({valid_text})" if self.suggestions
                 else f"; {valid_text}")
-        super().__init__(f"unknown {kind} {name!r}{hint}")
+        super().__init__(f"unknown {shorten(str(kind))} {short_repr(name)}{hint}")
 
     def __str__(self) -> str:  # KeyError would quote the whole message
         return str(self.args[0])
+
+
+MAX_REPR = 200  # a value is echoed in a message up to this many characters
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = MAX_REPR
+_REPR.maxlevel = 3
+
+
+def shorten(text: str, limit: int = MAX_REPR) -> str:
+    """``text`` cut to ``limit`` characters, ending in "..." (and the full length) when cut."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+def short_repr(value: Any) -> str:
+    """repr(value) for a message: at most about MAX_REPR characters; a deeply nested value
+    (whose repr would overflow the stack) is abbreviated by reprlib."""
+    if isinstance(value, str) and len(value) > MAX_REPR:
+        return shorten(repr(value[:MAX_REPR]), MAX_REPR + 2) + f" ({len(value)} characters)"
+    try:
+        text = repr(value)
+    except RecursionError:
+        text = _REPR.repr(value)
+    return shorten(text)
 
 
 MAX_LISTED = 12  # an unknown name's message lists the valid names up to this many

@@ -8,8 +8,9 @@ Matplotlib and meshcat are imported only when a figure or an animation is made.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 from .errors import ConfigError
 from .io import atomic_write_text, strict_json
@@ -51,14 +52,41 @@ def export_plots(results: dict[str, Result], out: str | Path, settle: float = 0.
     """Write the figures of :func:`tdcac_arm.viz.plots.plot_result` with every result
     overlaid (tracking_error, command_torque, friction, friction_velocity) and, for
     several results, controllers_compared (max |e| after ``settle`` s) to ``out``, each in
-    every one of ``formats`` (default PNG); returns the paths written."""
-    from .viz.plots import plot_comparison, plot_result
+    every one of ``formats`` (default PNG); returns the paths written.
+
+    A figure that cannot be drawn or saved (whatever the data) does not stop the others:
+    it is skipped with one warning line (:class:`UserWarning`) naming it and the reason."""
+    from .viz import plots
 
     formats = check_formats(formats)
-    figs = dict(plot_result(results))
+    makers: dict[str, Callable[[], Any]] = {
+        "tracking_error": lambda: plots.plot_tracking_error(results),
+        "command_torque": lambda: plots.plot_command_torque(results),
+        "friction": lambda: plots.plot_friction(results),
+        "friction_velocity": lambda: plots.plot_friction_velocity(results)}
     if len(results) > 1:
-        figs["controllers_compared"] = plot_comparison(results, settle)
-    return [p for stem, fig in figs.items() for p in _save(fig, Path(out) / stem, formats)]
+        makers["controllers_compared"] = lambda: plots.plot_comparison(results, settle)
+    paths: list[Path] = []
+    for stem, make in makers.items():
+        def save(make: Any = make, stem: str = stem) -> list[Path]:
+            return _save(make(), Path(out) / stem, formats)
+
+        paths += _guarded(stem, save)
+    return paths
+
+
+def _guarded(figure: str, write: Callable[[], list[Path]]) -> list[Path]:
+    """``write()``, or [] and one warning line naming ``figure`` if it fails (a
+    KeyboardInterrupt or MemoryError still propagates)."""
+    try:
+        return write()
+    except (KeyboardInterrupt, MemoryError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - one figure must not lose the other outputs
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        warnings.warn(f"figure {figure} not written: {type(exc).__name__}: {reason[:300]}",
+                      UserWarning, stacklevel=3)
+        return []
 
 
 def export_animation(robot: Any, results: dict[str, Result], path: Path) -> Path:
@@ -77,7 +105,8 @@ def export_sweep(data: dict, out: str | Path, formats: Iterable[str] | None = No
 
     formats = check_formats(formats)
     paths = [atomic_write_text(Path(out) / "sweep.json", strict_json(data, indent=2))]
-    return paths + _save(plot_sweep(data), Path(out) / "sweep", formats)
+    return paths + _guarded("sweep", lambda: _save(plot_sweep(data), Path(out) / "sweep",
+                                                   formats))
 
 
 def load_results(paths: Sequence[str | Path]) -> tuple[dict[str, Result], list[str]]:

@@ -25,6 +25,7 @@ import re
 import secrets
 import shutil
 import signal
+import stat
 import sys
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
@@ -37,17 +38,40 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = ["atomic_write", "atomic_write_text", "ensure_dir", "load_toml", "output_transaction",
-           "folder_lock", "output_folder", "strict_json", "json_safe"]
+           "folder_lock", "output_folder", "strict_json", "json_safe", "check_out", "check_path",
+           "read_manifest", "replaces_cwd", "MANIFEST"]
 
 
 def load_toml(path: Path | str, what: str = "file") -> dict:
     """Parse a TOML file (UTF-8, a leading byte-order mark allowed), turning every failure
     into a FormatError naming ``what`` and the file."""
+    if str(path) == "":
+        raise FormatError(f"{what} path is empty: give a file name")
     p = Path(path)
     try:
-        text = p.read_bytes().decode("utf-8")
+        # a FIFO or device is refused before it is opened (a FIFO without a writer would
+        # block forever, /dev/zero never ends); O_NONBLOCK for the race of a swapped file
+        fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        try:
+            st = os.fstat(fd)
+            if not stat.S_ISREG(st.st_mode):
+                kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+                raise FormatError(f"{what} {str(p)!r} is {kind}: give a TOML file")
+            if st.st_size > MAX_TOML_BYTES:
+                raise FormatError(f"{what} {str(p)!r} is too large: {st.st_size} bytes; at most "
+                                  f"{MAX_TOML_BYTES} bytes (16 MiB) are read")
+            with os.fdopen(fd, "rb", closefd=False) as fh:
+                data = fh.read(MAX_TOML_BYTES + 1)
+        finally:
+            os.close(fd)
+        if len(data) > MAX_TOML_BYTES:
+            raise FormatError(f"{what} {str(p)!r} is too large: more than {MAX_TOML_BYTES} bytes "
+                              "(16 MiB)")
+        text = data.decode("utf-8")
     except FileNotFoundError:
         raise FormatError(f"{what} {str(p)!r} does not exist") from None
+    except IsADirectoryError:
+        raise FormatError(f"{what} {str(p)!r} is a directory: give a TOML file") from None
     except UnicodeDecodeError as exc:
         raise FormatError(f"{what} {str(p)!r} is not valid TOML: not UTF-8 ({exc})") from None
     except OSError as exc:
@@ -57,11 +81,59 @@ def load_toml(path: Path | str, what: str = "file") -> dict:
         return tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:
         raise FormatError(f"{what} {str(p)!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise FormatError(f"{what} {str(p)!r} is nested too deeply (arrays or tables inside "
+                          "each other hundreds of levels deep)") from None
+
+
+MAX_TOML_BYTES = 16 * 1024 * 1024  # longest input TOML file read (16 MiB)
+
+
+_NAME_MAX, _PATH_MAX = 255, 4096
+
+
+def check_path(path: Any, what: str = "--out") -> Path:
+    """``path`` as a Path, refused with a ConfigError naming ``what`` when no file system
+    accepts it: not a path, a NUL byte, a component longer than 255 bytes, over 4096 bytes."""
+    try:
+        text = os.fspath(path)
+    except TypeError:
+        raise ConfigError(what, repr(path), "a file system path") from None
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    shown = text if len(text) <= 80 else text[:60] + "..."
+    if "\x00" in text:
+        raise ConfigError(what, shown.replace("\x00", "\\x00"), "must not contain a NUL byte")
+    if not text:
+        raise ConfigError(what, "", "a non-empty path")
+    for comp in Path(text).parts:
+        n = len(os.fsencode(comp))
+        if n > _NAME_MAX:
+            raise ConfigError(what, shown, f"has a name of {n} bytes; at most {_NAME_MAX} "
+                              "bytes per folder or file name")
+    if len(os.fsencode(os.path.abspath(text))) > _PATH_MAX:
+        raise ConfigError(what, shown, f"is longer than {_PATH_MAX} bytes")
+    return Path(text)
+
+
+def _file_ancestor(p: Path) -> Path | None:
+    """The nearest existing ancestor of ``p`` if it is not a folder (a file), else None."""
+    for a in Path(os.path.abspath(p)).parents:
+        if os.path.lexists(a):
+            return None if a.is_dir() else a
+    return None
 
 
 def ensure_dir(path: str | Path) -> Path:
     """Create ``path`` (and parents); ConfigError naming it if that is impossible."""
-    p = Path(path)
+    p = check_path(path, "output directory")
+    if p.exists() and not p.is_dir():
+        raise ConfigError("output directory", str(p), "cannot be created: it is a file; "
+                          "expected a folder")
+    bad = _file_ancestor(p)
+    if bad is not None:
+        raise ConfigError("output directory", str(p), f"cannot be created: its parent "
+                          f"{str(bad)!r} is a file")
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -87,11 +159,15 @@ def atomic_write(path: str | Path, writer: Callable[[Path], None]) -> Path:
 
     The temp file is created with mode 0666 and the kernel applies the umask, so the
     result has the usual file mode without touching the process umask (``os.umask`` is
-    process-wide: reading it by setting it races with other threads)."""
-    p = Path(path)
+    process-wide: reading it by setting it races with other threads). A path no file can
+    have (a folder, a NUL byte, a name too long) is a ConfigError before anything is
+    created."""
+    p = check_path(path, "output file")
+    if p.is_dir():
+        raise ConfigError("output file", str(p), "is a folder; expected a file path")
     ensure_dir(p.parent if str(p.parent) else ".")
     while True:
-        tmp = p.parent / f".{p.name}.{os.getpid()}-{secrets.token_hex(4)}.tmp{p.suffix}"
+        tmp = p.parent / f".{p.name[:200]}.{os.getpid()}-{secrets.token_hex(4)}.tmp{p.suffix[:16]}"
         try:
             os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
             break
@@ -150,6 +226,7 @@ def strict_json(obj: Any, **kw: Any) -> str:
 
 # ------------------------------------------------------------- transactional folders
 _AT_FDCWD, _RENAME_EXCHANGE = -100, 2
+MANIFEST = ".tdcac-outputs.json"  # inside an output folder: the files tdcac-arm wrote there
 
 
 def _exchange(a: Path, b: Path) -> bool:
@@ -169,32 +246,56 @@ def _exchange(a: Path, b: Path) -> bool:
     raise OSError(err, os.strerror(err), str(a))
 
 
-def _check_out(out: Path, whole: bool = True) -> None:
-    """A folder, and (``whole``: it will be replaced as a whole) not the current folder, one
-    of its parents or a mount point."""
-    if out.exists() and not out.is_dir():
-        raise ConfigError("--out", str(out), "is a file; expected a folder")
-    if not whole:
-        return
+def replaces_cwd(out: str | Path) -> bool:
+    """Whether ``out`` is the current folder or one of its parents."""
     try:
         cwd = Path.cwd().resolve()
     except OSError:  # the current folder was deleted
-        cwd = None
-    real = out.resolve()
-    if cwd is not None and (real == cwd or real in cwd.parents):
+        return False
+    real = Path(os.path.abspath(out)).resolve()
+    return real == cwd or real in cwd.parents
+
+
+def check_out(out: str | Path, whole: bool = True) -> Path:
+    """The one --out check of every subcommand, before anything (the lock file included)
+    is created: a usable path, not ``/``, not a file nor inside one, writable if it exists;
+    and (``whole``: it will be replaced as a whole) not the current folder, one of its
+    parents or a mount point. Returns the path."""
+    out = check_path(out, "--out")
+    absolute = Path(os.path.abspath(out))
+    real = absolute.resolve() if absolute.is_symlink() else absolute
+    if real == Path(real.anchor) or absolute == Path(absolute.anchor):
+        raise ConfigError("--out", str(out), "is the root folder; give a folder for the outputs")
+    if out.exists() and not out.is_dir():
+        raise ConfigError("--out", str(out), "is a file; expected a folder")
+    bad = _file_ancestor(real)
+    if bad is not None:
+        raise ConfigError("--out", str(out), f"its parent {str(bad)!r} is a file; expected a "
+                          "folder")
+    if out.is_dir() and not os.access(out, os.W_OK | os.X_OK):
+        raise ConfigError("--out", str(out), "is not writable")
+    if not whole:
+        return out
+    if replaces_cwd(out):
         raise ConfigError("--out", str(out), "must not be the current folder or one of its "
                           "parents: the output folder is replaced as a whole")
     if out.is_dir() and os.path.ismount(out):
         raise ConfigError("--out", str(out), "is a mount point; the output folder is replaced "
                           "as a whole, so give a folder inside it")
+    return out
+
+
+_check_out = check_out  # the earlier name
 
 
 @contextlib.contextmanager
-def folder_lock(out: str | Path) -> Iterator[Path]:
+def folder_lock(out: str | Path, whole: bool = False) -> Iterator[Path]:
     """Hold the lock of output folder ``out`` (``fcntl.flock`` on ``.NAME.lock`` beside
     it); ConfigError at once if another command holds it. Yields the absolute folder path.
+    ``out`` is checked first (:func:`check_out`), so a refused folder leaves no lock file.
 
     The lock file stays (deleting it would let a third process lock a different inode)."""
+    check_out(out, whole)
     out = Path(os.path.abspath(out))
     if out.is_symlink():
         out = out.resolve()  # replace the folder it points to, keep the link
@@ -225,9 +326,8 @@ def folder_lock(out: str | Path) -> Iterator[Path]:
 def output_folder(out: str | Path) -> Iterator[Path]:
     """Lock output folder ``out`` (:func:`folder_lock`), clean what a killed command left in
     and beside it, create it and yield its path: for commands that write single files into
-    it atomically (``sweep.json``, ``compare.json``)."""
+    it atomically where the folder cannot be replaced as a whole."""
     with folder_lock(out) as out:
-        _check_out(out, whole=False)
         _recover(out)
         yield ensure_dir(out)
 
@@ -268,8 +368,43 @@ def _link_or_copy(src: str, dst: str) -> None:
 _TEMP_FILE = re.compile(r"^\..+\.tmp(\.[^.]*)?$")
 
 
+def _matches(name: str, patterns: Iterable[str]) -> bool:
+    return any(fnmatch.fnmatchcase(name, pat) for pat in patterns)
+
+
 def _owned(name: str, patterns: Iterable[str]) -> bool:
-    return any(fnmatch.fnmatchcase(name, pat) for pat in patterns) or bool(_TEMP_FILE.match(name))
+    return _matches(name, patterns) or bool(_TEMP_FILE.match(name))
+
+
+def read_manifest(out: str | Path) -> set[str] | None:
+    """The names listed in ``out``'s manifest (the files tdcac-arm wrote there), or None
+    where it has none (a folder of an earlier version, or not written by tdcac-arm)."""
+    try:
+        data = json.loads((Path(out) / MANIFEST).read_text(encoding="utf-8"))
+        files = data["files"]
+        if data.get("written_by") != "tdcac_arm" or not isinstance(files, list):
+            return None
+        return {f for f in files if isinstance(f, str) and "/" not in f}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def _provably_ours(path: str) -> bool:
+    """A result .npz of tdcac_arm (its ``__meta__`` records a tdcac_arm version): the only
+    files a folder without a manifest loses on a rerun."""
+    import zipfile
+
+    if not path.endswith(".npz"):
+        return False
+    try:
+        with zipfile.ZipFile(path) as zf:
+            with zf.open("__meta__.npy") as fh:
+                import numpy as np
+
+                meta = json.loads(str(np.lib.format.read_array(fh, allow_pickle=False)))
+        return isinstance(meta, dict) and "tdcac_arm" in (meta.get("versions") or {})
+    except Exception:  # noqa: BLE001 (anything unreadable is not provably ours)
+        return False
 
 
 @contextlib.contextmanager
@@ -278,16 +413,20 @@ def output_transaction(out: str | Path, owned: Iterable[str]) -> Iterator[Path]:
     on success it replaces ``out``, on any exception (Ctrl-C included) ``out`` is untouched.
 
     ``owned``: glob patterns of the files this command writes (``result*.npz``, ...).
-    Entries of the old ``out`` matching them are dropped (a rerun with fewer controllers
-    leaves no old ``result_<name>.npz``); other entries (a user's notes, another
-    command's ``sweep.json``) are carried into the new set as hard links.
+    Every transaction records the files it wrote in a manifest, ``.tdcac-outputs.json``
+    inside the folder. Entries of the old ``out`` matching ``owned`` *and* listed in its
+    manifest are dropped (a rerun with fewer controllers leaves no old
+    ``result_<name>.npz``); in a folder without a manifest only result .npz files that
+    tdcac_arm provably wrote (their ``__meta__`` says so) are dropped. Every other entry (a
+    user's ``result_mine.npz`` or notes, another command's ``sweep.json``) is carried into
+    the new set as a hard link; a file the command writes under the same name replaces it.
 
     Steps and what a kill at each leaves (the folder lock is held throughout):
 
-    1. lock, clean what an earlier killed run left (:func:`_recover`), create the stage
-       ``.NAME.new-XXXX`` beside ``out``. Killed here or while writing: ``out`` is the old
-       set; the stage is removed by the next run.
-    2. fsync the stage (every file was fsynced by :func:`atomic_write`).
+    1. check ``out`` (:func:`check_out`), lock, clean what an earlier killed run left
+       (:func:`_recover`), create the stage ``.NAME.new-XXXX`` beside ``out``. Killed here
+       or while writing: ``out`` is the old set; the stage is removed by the next run.
+    2. write the manifest, fsync the stage (every file was fsynced by :func:`atomic_write`).
     3. swap, with SIGINT and SIGTERM blocked. On Linux one ``renameat2(RENAME_EXCHANGE)``:
        ``out`` is the old set before and the new set after, there is no moment between.
        Elsewhere two renames: ``out`` -> ``.NAME.old-XXXX`` then stage -> ``out``; only a
@@ -297,8 +436,7 @@ def output_transaction(out: str | Path, owned: Iterable[str]) -> Iterator[Path]:
        the next run removes; ``out`` is the complete new set.
     """
     patterns = list(owned)
-    with folder_lock(out) as out:
-        _check_out(out)
+    with folder_lock(out, whole=True) as out:
         _recover(out)
         stage = out.parent / f".{out.name}.new-{secrets.token_hex(4)}"
         try:
@@ -307,18 +445,35 @@ def output_transaction(out: str | Path, owned: Iterable[str]) -> Iterator[Path]:
             raise ConfigError("--out", str(out), f"cannot create the staging folder beside "
                               f"it ({exc.strerror or exc}); its parent must be writable") from None
         try:
+            previous = read_manifest(out) if out.is_dir() else None
+            carried: dict[str, int] = {}  # name -> inode in the stage
             if out.is_dir():
                 for entry in os.scandir(out):
-                    if _owned(entry.name, patterns):
+                    name = entry.name
+                    if name == MANIFEST or _TEMP_FILE.match(name):
+                        continue
+                    if _matches(name, patterns) and (
+                            name in previous if previous is not None else
+                            entry.is_file(follow_symlinks=False) and _provably_ours(entry.path)):
                         continue
                     if entry.is_dir(follow_symlinks=False):
-                        shutil.copytree(entry.path, stage / entry.name, symlinks=True,
+                        shutil.copytree(entry.path, stage / name, symlinks=True,
                                         copy_function=_link_or_copy)
                     elif entry.is_symlink():
-                        os.symlink(os.readlink(entry.path), stage / entry.name)
-                    else:
-                        _link_or_copy(entry.path, str(stage / entry.name))
+                        os.symlink(os.readlink(entry.path), stage / name)
+                    elif _matches(name, patterns):  # a user's file under a name the
+                        shutil.copy2(entry.path, stage / name)  # command may write: a copy,
+                    else:  # so that writing it in the stage can never change the old set
+                        _link_or_copy(entry.path, str(stage / name))
+                    carried[name] = os.lstat(stage / name).st_ino
             yield stage
+            ours = {name for name in carried if previous and name in previous}
+            for entry in os.scandir(stage):
+                if entry.name != MANIFEST and carried.get(entry.name) != \
+                        entry.inode():
+                    ours.add(entry.name)  # written by this command
+            atomic_write_text(stage / MANIFEST, json.dumps(
+                {"written_by": "tdcac_arm", "files": sorted(ours)}, indent=1) + "\n")
             if out.is_dir():
                 os.chmod(stage, out.stat().st_mode & 0o7777)  # keep the folder's mode
             _fsync(stage)

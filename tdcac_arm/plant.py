@@ -42,7 +42,7 @@ import pinocchio as pin
 from ._params import positive_float, positive_int
 from .errors import ConfigError, DivergenceError, TdcacError
 from .friction import Friction, LuGre
-from .checks import joint_array
+from .checks import check_inside_limits, joint_array
 from ._kernels import (LCP_MAX_ROUNDS, N_PARAM_ROWS, N_WORK_ROWS, PARAM_COULOMB, PARAM_COULOMB_NEG,
                        PARAM_DAMPING, PARAM_STATIC, PARAM_STRIBECK_EXP, PARAM_STRIBECK_V,
                        PARAM_VISCOUS, WORK_FRICTION, WORK_HI, WORK_LO, WORK_SUM_FRICTION,
@@ -162,9 +162,14 @@ class Plant:
 
     def reset(self, q: np.ndarray | None = None, v: np.ndarray | None = None, t: float = 0.0) -> None:
         """Set the state: q (rad or m, default robot home), v (rad/s or m/s, default rest),
-        t (s); ShapeError or ConfigError for a wrong shape or a non-finite value."""
+        t (s); ShapeError or ConfigError for a wrong shape, a non-finite value or a q outside
+        the joint limits."""
         n = self.n
-        q = self.robot.home.copy() if q is None else joint_array("q", q, (n,), "rad or m").copy()
+        if q is None:
+            q = self.robot.home.copy()
+        else:  # as simulate's q0: the plant does not model limit stops
+            q = joint_array("q", q, (n,), "rad or m").copy()
+            check_inside_limits("q", q, self.robot)
         v = np.zeros(n) if v is None else joint_array("v", v, (n,), "rad/s or m/s").copy()
         t = positive_float("t", t, strict=False)
         self.state = PlantState(t, q, v)

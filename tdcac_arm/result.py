@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import html
 import json
+import os
+import stat
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +19,8 @@ from .io import atomic_write
 __all__ = ["Result", "Metrics", "summary_row", "divergence_info", "FORMAT_VERSION"]
 
 FORMAT_VERSION = 1
+_META_MAX = 16 * 2**20  # bytes of the __meta__ record read at most (a result's is ~ kB)
+_FINITE = ("t", "q", "q_ref")  # simulate logs only samples where these are finite
 _ARRAYS = ("t", "q", "qdot", "q_ref", "qdot_ref", "command", "applied_command", "applied_torque",
            "friction_torque")
 
@@ -28,9 +32,13 @@ class Metrics:
     max_abs_error / rms_error: after ``settle`` s, rad or m; reversal_max_error: max |e|
     within ``window`` s of a velocity reversal of the reference; effort_rms: RMS applied
     joint torque (N*m or N); command_total_variation: sum |u_k - u_{k-1}| of the applied
-    command (chatter), command units. A run with no logged sample (it diverged at t = 0)
-    has None for every value and ``null_reason`` saying why. The divergence itself is the
-    Result's ``diverged``; reports add it with :func:`divergence_info`.
+    command (chatter), command units. A run with no logged sample (it diverged at t = 0),
+    or a diverged run with none after ``settle``, has None for every value and
+    ``null_reason`` saying why; a joint whose reference has no velocity reversal (after
+    ``settle``) has None as its reversal_max_error, ``null_reason`` naming it. A diverged
+    run's metrics cover only the samples before the divergence (the diverging sample is
+    not logged): ``coverage`` says so. The divergence itself is the Result's
+    ``diverged``; reports add it with :func:`divergence_info`.
     """
 
     joints: list[str]
@@ -43,12 +51,14 @@ class Metrics:
     window: float
     diverged: bool
     null_reason: str | None = None
+    coverage: str | None = None
 
     def to_dict(self) -> dict:
-        """Plain data; ``null_reason`` only when set."""
+        """Plain data; ``null_reason`` and ``coverage`` only when set."""
         d = dict(self.__dict__)
-        if d["null_reason"] is None:
-            del d["null_reason"]
+        for k in ("null_reason", "coverage"):
+            if d[k] is None:
+                del d[k]
         return d
 
     def _repr_html_(self) -> str:
@@ -64,7 +74,7 @@ class Metrics:
         note = (f"after t = {self.settle:g} s, reversal window {self.window:g} s; SI units "
                 "(error rad or m, effort N·m or N, command TV in command units)")
         extra = "".join(f"<p>{_esc(x)}</p>" for x in (
-            "diverged" if self.diverged else None, self.null_reason) if x)
+            "diverged" if self.diverged else None, self.null_reason, self.coverage) if x)
         return (f'<div class="tdcac-metrics"><b>Metrics</b> <small>{_esc(note)}</small>'
                 f"<table><thead><tr><th>joint</th>{head}</tr></thead><tbody>{rows}</tbody>"
                 f"</table>{extra}</div>")
@@ -134,21 +144,28 @@ class Result:
         return out
 
     def metrics(self, settle: float = 0.0, window: float = 0.1) -> Metrics:
-        """Tracking metrics after ``settle`` s (every sample if none is that late);
-        reversal errors within ``window`` s of a reference velocity reversal (see
-        :class:`Metrics`)."""
+        """Tracking metrics after ``settle`` s (every sample if none is that late in a run
+        that did not diverge; ``settle`` must be below the result's duration, else
+        ConfigError); reversal errors within ``window`` s of a reference velocity reversal
+        (see :class:`Metrics`)."""
         settle = _finite("settle", settle, 0.0, "a finite number of seconds >= 0")
         window = _finite("window", window, None, "a finite number of seconds > 0")
+        duration = self._duration()
+        if duration is not None and settle >= duration:
+            raise ConfigError("settle", settle, f"must be below the result's duration "
+                              f"({duration:g} s), seconds >= 0")
         e = self.error
         n = e.shape[1]
+        div = self.diverged
+        none: list[float | None] = [None] * n
         if len(self.t) == 0:
-            when = (f"the run diverged at t = {self.diverged.t:g} s, before its first sample"
-                    if self.diverged is not None else "the result holds no sample")
-            none: list[float | None] = [None] * n
+            when = (f"the run diverged at t = {div.t:g} s, before its first sample"
+                    if div is not None else "the result holds no sample")
             return Metrics(list(self.joint_names), none, none, none, none, none, settle, window,
-                           self.diverged is not None, f"no sample: {when}")
+                           div is not None, f"no sample: {when}")
         mask = self.t >= settle
-        if not mask.any():
+        before_settle = not mask.any()
+        if before_settle:  # documented: no sample after settle -> every sample
             mask = np.ones_like(self.t, bool)
         es = e[mask]
         rev: list[float | None] = []
@@ -157,23 +174,49 @@ class Result:
             for tr in times:
                 near |= np.abs(self.t - tr) <= window
             near &= mask
-            rev.append(float(np.abs(e[near, i]).max()) if near.any() else 0.0)
-        tv = np.abs(np.diff(self.applied_command, axis=0)).sum(axis=0) if len(self.t) > 1 \
-            else np.zeros(n)
+            rev.append(float(np.abs(e[near, i]).max()) if near.any() else None)
+        with np.errstate(over="ignore", invalid="ignore"):  # inf - inf: NaN, said by JSON
+            tv = np.abs(np.diff(self.applied_command, axis=0)).sum(axis=0) if len(self.t) > 1 \
+                else np.zeros(n)
+        no_rev = [j for j, v in zip(self.joint_names, rev) if v is None]
+        null_reason = (f"reversal_max_error is null for {_listed(no_rev)}: no reference "
+                       f"velocity reversal at or after t = {settle:g} s") if no_rev else None
+        coverage = None
+        if div is not None:
+            coverage = (f"diverged at t = {div.t:g} s: the metrics cover the {int(mask.sum())} "
+                        f"logged samples from t = {float(self.t[mask][0]):g} s to before the "
+                        "divergence (the diverging sample is not logged)"
+                        + (f"; none was at or after settle = {settle:g} s, so every logged "
+                           "sample counts" if before_settle else ""))
+        with np.errstate(over="ignore"):  # a huge effort's RMS is inf (null in JSON)
+            rms = np.sqrt((es**2).mean(axis=0)).tolist()
+            effort = np.sqrt((self.applied_torque[mask] ** 2).mean(axis=0)).tolist()
         return Metrics(
             joints=list(self.joint_names), max_abs_error=np.abs(es).max(axis=0).tolist(),
-            rms_error=np.sqrt((es**2).mean(axis=0)).tolist(), reversal_max_error=rev,
-            effort_rms=np.sqrt((self.applied_torque[mask] ** 2).mean(axis=0)).tolist(),
+            rms_error=rms, reversal_max_error=rev, effort_rms=effort,
             command_total_variation=tv.tolist(), settle=settle, window=window,
-            diverged=self.diverged is not None)
+            diverged=div is not None, null_reason=null_reason, coverage=coverage)
+
+    def _duration(self) -> float | None:
+        """The simulated duration (s) from the metadata, else the logged time span."""
+        meta = self.metadata if isinstance(self.metadata, dict) else {}
+        d = meta.get("duration")
+        if not isinstance(d, bool) and isinstance(d, (int, float)) and np.isfinite(d) and d > 0:
+            return float(d)
+        if len(self.t) > 1 and np.isfinite(self.t[-1] - self.t[0]) and self.t[-1] > self.t[0]:
+            return float(self.t[-1] - self.t[0]) * len(self.t) / (len(self.t) - 1)
+        return None
 
     def summary(self, settle: float = 0.0, window: float = 0.1,
                 extra: tuple[str, ...] = ()) -> dict[str, Any]:
         """:func:`summary_row` of this run's :meth:`metrics` (``extra``: further
         :class:`Metrics` fields to include, e.g. ``("reversal_max_error",)``)."""
         m = self.metrics(settle=settle, window=window)
-        return summary_row(m.max_abs_error, m.rms_error, self.diverged, m.null_reason,
-                           **{k: getattr(m, k) for k in extra})
+        own = [m.max_abs_error, *(getattr(m, k) for k in extra)]
+        reason = m.null_reason if any(v is None for vals in own for v in vals) else None
+        more = {"coverage": m.coverage} if m.coverage else {}
+        return summary_row(m.max_abs_error, m.rms_error, self.diverged, reason,
+                           **{k: getattr(m, k) for k in extra}, **more)
 
     def _repr_html_(self) -> str:
         """Jupyter's view: controller, robot, duration and, per joint, max |e| and RMS e over
@@ -224,7 +267,9 @@ class Result:
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
-        """Write an .npz with every array and a JSON metadata record (atomic)."""
+        """Write an .npz with every array and a JSON metadata record (atomic). A path no
+        file can have (a NUL byte, a folder) is a ConfigError before anything is written."""
+        _check_save_path(path)
         meta = {"format_version": FORMAT_VERSION, "joint_names": self.joint_names,
                 "metadata": self.metadata, "versions": _versions(),
                 "signals": sorted(self.signals),
@@ -256,6 +301,12 @@ class Result:
         p = Path(path)
         bad = f"result file {str(p)!r} is not a tdcac_arm result"
         try:
+            _check_archive(p, bad)
+            with zipfile.ZipFile(p) as zf:
+                names = set(zf.namelist())
+                if "__meta__.npy" in names and zf.getinfo("__meta__.npy").file_size > _META_MAX:
+                    raise FormatError(f"{bad}: its __meta__ record is larger than "
+                                      f"{_META_MAX // 2**20} MiB")
             with np.load(p, allow_pickle=False) as z:
                 if not hasattr(z, "files"):
                     raise FormatError(f"{bad}: a single .npy array, not an .npz archive")
@@ -275,6 +326,9 @@ class Result:
                 signals = {k: z[f"signal_{k}"] for k in names}
         except FileNotFoundError:
             raise FormatError(f"result file {str(p)!r} does not exist") from None
+        except NotADirectoryError:
+            raise FormatError(f"result file {str(p)!r} does not exist (a parent is a "
+                              "file)") from None
         except IsADirectoryError:
             raise FormatError(f"result file {str(p)!r} is a folder") from None
         except FormatError:
@@ -290,6 +344,7 @@ class Result:
         if not isinstance(meta.get("metadata", {}), dict):
             raise FormatError(f"{bad}: metadata is not a table")
         _check_shapes(bad, arrays, signals, len(joints))
+        _check_finite(bad, arrays)
         div = meta.get("diverged")
         if div is not None:
             if not (isinstance(div, dict) and {"t", "joint", "reason"} <= set(div)
@@ -298,6 +353,12 @@ class Result:
             div = DivergenceError(float(div["t"]), str(div["joint"]), str(div["reason"]))
         return cls(**arrays, signals=signals, joint_names=joints,
                    metadata=meta.get("metadata", {}), diverged=div)
+
+
+def _listed(names: list[str], most: int = 5) -> str:
+    """``joint 'a', 'b'`` or ``7 joints ('a', 'b', ... )``: short, whatever the count."""
+    shown = ", ".join(map(repr, names[:most])) + (", ..." if len(names) > most else "")
+    return f"joint {shown}" if len(names) == 1 else f"{len(names)} joints ({shown})"
 
 
 def _esc(x: Any) -> str:
@@ -338,6 +399,49 @@ def _check_shapes(bad: str, arrays: dict[str, np.ndarray], signals: dict[str, np
             raise FormatError(f"{bad}: {k} holds {a.dtype}, expected numbers")
         if k != "t" and a.shape != (len(t), n):
             raise FormatError(f"{bad}: {k} has shape {a.shape}, expected {(len(t), n)}")
+
+
+def _check_save_path(path: Any) -> None:
+    """ConfigError for a save path no result file can have, before anything is written."""
+    text = os.fspath(path) if isinstance(path, (str, os.PathLike)) else None
+    if not isinstance(text, str) or not text.strip():
+        raise ConfigError("result path", path, "a file path (str or Path)")
+    if "\x00" in text:
+        raise ConfigError("result path", text, "a file path without NUL characters")
+    if os.path.isdir(text):
+        raise ConfigError("result path", text, "is a folder; expected a file path such as "
+                          f"{os.path.join(text, 'result.npz')!r}")
+
+
+def _check_archive(p: Path, bad: str) -> None:
+    """FormatError unless ``p`` is a regular file starting like a zip (.npz) archive: no
+    pickle fallback, and a FIFO or device (which would block or never end) is refused."""
+    if "\x00" in str(p):
+        raise FormatError(f"result file {str(p)!r} is not a valid path (NUL character)")
+    mode = os.stat(p).st_mode  # FileNotFoundError: handled by the caller
+    if stat.S_ISDIR(mode):
+        raise IsADirectoryError(str(p))
+    if not stat.S_ISREG(mode):
+        raise FormatError(f"{bad}: not a regular file (a FIFO, socket or device)")
+    with open(p, "rb") as fh:
+        head = fh.read(6)
+    if not head:
+        raise FormatError(f"{bad}: the file is empty")
+    if head.startswith(b"\x93NUMPY"):
+        raise FormatError(f"{bad}: a single .npy array, not an .npz archive")
+    if not head.startswith((b"PK\x03\x04", b"PK\x05\x06")):
+        raise FormatError(f"{bad} (not an .npz archive)")
+
+
+def _check_finite(bad: str, arrays: dict[str, np.ndarray]) -> None:
+    """t, q and q_ref are finite at every logged sample: simulate stops logging at a
+    divergence (non-finite state or error), diverged or not."""
+    for k in _FINITE:
+        ok = np.isfinite(arrays[k])
+        if not ok.all():
+            row = int(np.argmin(ok if ok.ndim == 1 else ok.all(axis=1)))
+            raise FormatError(f"{bad}: {k} is not finite at sample {row} (a simulated "
+                              "result logs only finite t, q, q_ref)")
 
 
 def _versions() -> dict[str, Any]:

@@ -99,7 +99,7 @@ class Robot:
         example-robot-data name, then a path to a ``.urdf`` or ``.toml`` file.
         Keyword overrides are those of :meth:`with_params` (another is a ConfigError).
         """
-        allowed = [k for k in inspect.signature(cls.with_params).parameters if k != "self"]
+        allowed = _with_params_keywords()
         unknown = sorted(set(overrides) - set(allowed))
         if unknown:
             raise ConfigError("Robot.load keyword", unknown[0], f"allowed: {', '.join(allowed)}")
@@ -240,7 +240,7 @@ class Robot:
     def with_params(self, *, friction: Friction | dict | None = None, armature: Any = None,
                     actuator: Actuator | dict | None = None, encoder: Encoder | dict | None = None,
                     payload: float | None = None, payload_com: Sequence[float] = (0.0, 0.0, 0.0),
-                    name: str | None = None) -> "Robot":
+                    name: str | None = None, **unknown: Any) -> "Robot":
         """A copy with some parameters replaced; this is the one place tables become objects.
 
         Objects replace the current ones. Dicts update the current values: friction as
@@ -251,6 +251,9 @@ class Robot:
         kg*m^2 (kg for prismatic). ``payload`` adds a point mass (kg) at ``payload_com``
         (m, in the last joint's frame).
         """
+        if unknown:
+            raise ConfigError("Robot.with_params keyword", sorted(unknown)[0],
+                              f"allowed: {', '.join(_with_params_keywords())}")
         n = self.n
         model = self.model.copy()
         if armature is not None:
@@ -263,6 +266,12 @@ class Robot:
                 raise ConfigError(field_, value, f"a table of {field_} parameters")
         fr = _update(self.friction, friction, lambda t: self.friction.replace(**t))
         act = _update(self.actuator, actuator, lambda t: _update_actuator(self.actuator, t, model))
+        if isinstance(encoder, dict) and "counts_per_rev" in encoder:
+            prismatic = [j for j, k in zip(self.joint_names, self.joint_kinds) if k == "prismatic"]
+            if prismatic:
+                raise ConfigError("sensor.counts_per_rev", encoder["counts_per_rev"],
+                                  f"counts per revolution are for revolute joints; joint(s) "
+                                  f"{', '.join(prismatic)} are prismatic: give resolution, m")
         enc = _update(self.encoder, encoder, lambda t: _update_encoder(self.encoder, t, n))
         for what, obj in (("friction", fr), ("actuator", act)):
             if obj.n != n:
@@ -285,6 +294,12 @@ class Robot:
                 "actuator": {"kind": self.actuator.kind, **self.actuator.params},
                 "encoder": self.encoder.to_dict(), "home": self.home.tolist(),
                 "source": self.source}
+
+
+def _with_params_keywords() -> list[str]:
+    """The keywords Robot.with_params (and Robot.load) take."""
+    return [k for k, p in inspect.signature(Robot.with_params).parameters.items()
+            if k != "self" and p.kind is p.KEYWORD_ONLY]
 
 
 def _default_home(loaded: LoadedModel, home: Any) -> LoadedModel:

@@ -11,19 +11,25 @@ scenario files live here.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import math
+import os
+import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Literal, Sequence
+from typing import Any, Callable, Iterator, Literal, Sequence
+from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
 
 from ._data import bundled_names, data_dir
-from .errors import ConfigError, FormatError, UnknownNameError
+from .errors import ConfigError, FormatError, UnknownNameError, shorten
 from .io import load_toml
 from .schema import (INTEGER, JOINTS, NUMBERS, STRING, STRINGS, TABLE, Field, Schema,
-                     check_field, validate)
+                     check_field, file_integers, validate)
 
 __all__ = ["bundled_robot_names", "example_robot_data_names", "RobotSource", "resolve_robot",
            "RobotFile", "read_robot_file", "VisualSource", "LoadedModel", "load_urdf",
@@ -52,8 +58,9 @@ FRICTION_SCHEMA = Schema("friction", (
 ))
 SENSOR_SCHEMA = Schema("sensor", (
     _level("resolution", "encoder quantisation step (0: not quantised)", "rad or m", default=0.0),
-    Field("counts_per_rev", JOINTS, "encoder counts per revolution, instead of resolution",
-          "1/rev", lo=0.0, lo_open=True, hi=1e15),
+    Field("counts_per_rev", JOINTS, "encoder counts per revolution, instead of resolution "
+          "(revolute joints only: give a prismatic joint's resolution in m)", "1/rev", lo=1.0,
+          hi=1e15),
     _level("noise_std", "standard deviation of Gaussian noise added before quantising",
            "rad or m", default=0.0),
     Field("delay", INTEGER, "measurement delay in whole controller samples; below the run's "
@@ -63,7 +70,8 @@ ACTUATOR_SCHEMA = Schema("actuator", (
     Field("type", STRING, "drive; a table of another type than the robot's starts afresh",
           choices=("torque", "dc_motor")),
     Field("limit", JOINTS, "[torque] effort limit |tau| <= limit; default: the URDF effort "
-          "limits", _FORCE, lo=0.0, lo_open=True, allow_inf=True),
+          "limits (a URDF effort of 0 means \"not given\" by URDF convention: unlimited)",
+          _FORCE, lo=0.0, lo_open=True, allow_inf=True),
     Field("unit", STRING, "[torque] command unit shown in reports", default="N*m"),
     Field("torque_constant", JOINTS, "[dc_motor] K_T (required)", "N*m/A or N/A", lo=0.0,
           lo_open=True),
@@ -77,14 +85,15 @@ ACTUATOR_SCHEMA = Schema("actuator", (
           lo=0.0, lo_open=True, allow_inf=True),
 ))
 _FILE_FRICTION = Schema("friction", FRICTION_SCHEMA.fields + (
-    Field("source", STRING, "where the numbers come from (documentation only)"),))
+    Field("source", STRING, "where the numbers come from (documentation only)",
+          allow_empty=True),))
 _LOCKED = Field("locked_joints", STRINGS, "joints frozen at home (model reduction)", default=[])
 _HOME = Field("home", NUMBERS, "initial configuration of the full model (before locking); "
               "default: neutral", "rad or m")
 ROBOT_FILE_SCHEMA = Schema("robot", (
     Field("name", STRING, "display name; default: the file name"),
-    Field("description", STRING, "free text, not used"),
-    Field("source", STRING, "where the model comes from (documentation only)"),
+    Field("description", STRING, "free text, not used", allow_empty=True),
+    Field("source", STRING, "where the model comes from (documentation only)", allow_empty=True),
     Field("urdf", STRING, "URDF path, relative to this file"),
     Field("example_robot_data", STRING, "example-robot-data robot name (instead of urdf)"),
     Field("package_dirs", STRINGS, "mesh folders for package:// URIs, relative to this file; "
@@ -137,6 +146,8 @@ def resolve_robot(name: str | Path) -> RobotSource:
     Raises FormatError for a missing file and UnknownNameError for anything else.
     """
     s = str(name)
+    if not s:
+        raise ConfigError("robot", s, "a non-empty robot name or path")
     bundled = bundled_robot_names()
     if s in bundled:
         return RobotSource("robot_file", data_dir("robots") / f"{s}.toml")
@@ -176,7 +187,9 @@ def read_robot_file(path: str | Path) -> RobotFile:
     """Read a robot TOML and check it against :data:`ROBOT_FILE_SCHEMA`; FormatError if
     unreadable, ConfigError naming ``<file>: <key>`` for a bad key or value."""
     p = Path(check_field(Field("robot file", STRING, "path"), str(path), "robot file"))
-    spec = validate(ROBOT_FILE_SCHEMA, load_toml(p, "robot file"), f"{p.name}: ")
+    raw = load_toml(p, "robot file")
+    with file_integers():  # in a file an integer is written as one (10, not 10.0)
+        spec = validate(ROBOT_FILE_SCHEMA, raw, f"{p.name}: ")
     fr = dict(spec.get("friction", {}))
     fr.pop("source", None)
     if ("urdf" in spec) == ("example_robot_data" in spec):
@@ -186,8 +199,13 @@ def read_robot_file(path: str | Path) -> RobotFile:
                    friction=fr, armature=spec.get("armature"), actuator=spec.get("actuator"),
                    encoder=spec.get("sensor"), home=spec.get("home"))
     if "urdf" in spec:
-        return RobotFile(p, RobotSource("urdf", p.parent / spec["urdf"]),
-                         tuple(p.parent / d for d in spec.get("package_dirs", [])), options)
+        dirs = tuple(p.parent / d for d in spec.get("package_dirs", []))
+        for i, d in enumerate(dirs):
+            if not d.is_dir():
+                raise ConfigError(f"{p.name}: package_dirs[{i}]", spec["package_dirs"][i],
+                                  f"a folder (relative to the robot file); {str(d)!r} "
+                                  + ("is not a folder" if d.exists() else "does not exist"))
+        return RobotFile(p, RobotSource("urdf", p.parent / spec["urdf"]), dirs, options)
     return RobotFile(p, RobotSource("example_robot_data", spec["example_robot_data"]), (), options)
 
 
@@ -240,19 +258,102 @@ def load_urdf(path: str | Path, package_dirs: Sequence[str | Path] = (),
 
     ``package_dirs`` (default: the URDF's folder) are searched for ``package://`` meshes.
     """
+    if str(path) == "":
+        raise FormatError("URDF file path is empty: give a .urdf file")
     p = Path(path)
+    if p.is_dir():
+        raise FormatError(f"URDF file {str(p)!r} is a directory: give a .urdf file")
     if not p.is_file():
         raise FormatError(f"URDF file {str(p)!r} does not exist")
-    try:
-        model = pin.buildModelFromUrdf(str(p))
-    except Exception as exc:  # pinocchio raises ValueError/RuntimeError with C++ text
-        raise FormatError(f"URDF file {str(p)!r} could not be parsed: {exc}") from None
+    _check_urdf_tree(p, locked_joints)
+    with _capture_stderr() as captured:
+        try:
+            model = pin.buildModelFromUrdf(str(p))
+        except Exception as exc:  # pinocchio raises ValueError/RuntimeError with C++ text
+            error: Exception | None = exc
+        else:
+            error = None
+    parser = _parser_message(captured)
+    if error is not None:
+        raise FormatError(f"URDF file {str(p)!r} could not be parsed: "
+                          f"{parser or shorten(str(error))}") from None
+    if parser:  # urdfdom reports some errors (a mass "abc") and goes on without the element
+        raise FormatError(f"URDF file {str(p)!r} is invalid: {parser}")
     dirs = [str(d) for d in package_dirs] or [str(p.parent)]
 
     def visual(m: pin.Model) -> pin.GeometryModel:
         return pin.buildGeomFromUrdf(m, str(p), pin.GeometryType.VISUAL, package_dirs=dirs)
 
     return _lock_joints(model, visual, locked_joints, home, {"urdf": str(p.resolve())})
+
+
+@contextlib.contextmanager
+def _capture_stderr() -> Iterator[list[str]]:
+    """Redirect file descriptor 2 (where urdfdom, C++, prints) to a temporary file; the
+    list yielded holds its text after the block."""
+    out: list[str] = []
+    try:
+        sys.stderr.flush()
+    except (AttributeError, ValueError, OSError):  # pragma: no cover
+        pass
+    with tempfile.TemporaryFile() as tmp:
+        try:
+            saved = os.dup(2)
+        except OSError:  # pragma: no cover - no fd 2 at all
+            yield out
+            return
+        try:
+            os.dup2(tmp.fileno(), 2)
+            yield out
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            out.append(tmp.read(1 << 20).decode("utf-8", "replace"))
+
+
+def _parser_message(captured: list[str]) -> str:
+    """The first error line urdfdom printed, trimmed ("" if it printed no error)."""
+    for line in "".join(captured).splitlines():
+        text = line.strip()
+        if text.lower().startswith("error:"):
+            return shorten(" ".join(text[len("error:"):].split()))
+    return ""
+
+
+def _check_urdf_tree(p: Path, locked_joints: Sequence[str]) -> None:
+    """What urdfdom/pinocchio accept silently or report confusingly: a kinematic loop, an
+    axis of zero length, a mimic joint (pinocchio would treat it as an independent joint)."""
+    try:
+        root = ElementTree.parse(p).getroot()
+    except (ElementTree.ParseError, OSError, ValueError):
+        return  # the URDF parser reports it, with its own words
+    parents: dict[str, str] = {}
+    for joint in root.iter("joint"):
+        name = joint.get("name", "?")
+        child = joint.find("child")
+        link = child.get("link") if child is not None else None
+        if link is not None:
+            if link in parents:
+                raise FormatError(f"URDF file {str(p)!r} is not a tree: link {link!r} has two "
+                                  f"parent joints ({parents[link]!r} and {name!r}); a "
+                                  "kinematic loop cannot be modelled")
+            parents[link] = name
+        axis = joint.find("axis")
+        if axis is not None and joint.get("type") in ("revolute", "continuous", "prismatic"):
+            try:
+                xyz = [float(x) for x in (axis.get("xyz") or "1 0 0").split()]
+            except ValueError:
+                xyz = []  # the URDF parser reports it
+            if len(xyz) == 3 and all(math.isfinite(x) for x in xyz) and not any(xyz):
+                raise ConfigError(f"joint {name!r} axis", axis.get("xyz"),
+                                  "a direction of non-zero length, e.g. \"0 0 1\"")
+        mimic = joint.find("mimic")
+        if mimic is not None and name not in locked_joints:
+            raise ConfigError(f"joint {name!r}", "mimic",
+                              f"mimic joints (following {mimic.get('joint')!r}) "
+                              "are not supported; lock it (locked_joints = "
+                              f"[{name!r}]) or remove the <mimic> element")
 
 
 def load_example_robot_data(name: str, locked_joints: Sequence[str] = (),
@@ -291,7 +392,13 @@ def _lock_joints(model: pin.Model, visual: Callable[[pin.Model], pin.GeometryMod
         for jn in locked_joints:
             if jn not in names or jn == "universe":
                 raise UnknownNameError("joint", jn, names[1:])
+            if names.index(jn) in ids:
+                raise ConfigError("locked_joints", list(locked_joints),
+                                  f"each joint at most once; {jn!r} is given twice")
             ids.append(names.index(jn))
+        if len(ids) >= model.njoints - 1:
+            raise ConfigError("locked_joints", list(locked_joints), "at least one joint must "
+                              f"stay unlocked (the model has {model.njoints - 1})")
         reduced = pin.buildReducedModel(model, ids, q_ref)
         q_home = np.concatenate([q_ref[model.idx_qs[j]:model.idx_qs[j] + model.nqs[j]]
                                  for j in range(1, model.njoints) if j not in ids])

@@ -16,6 +16,7 @@ RMS errors to 1e-12.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import itertools
@@ -30,19 +31,23 @@ from typing import Any, Callable, Iterable
 from .errors import ConfigError, TdcacError
 from .exports import (FIGURE_FORMATS, PLOT_STEMS, check_formats, export_animation, export_plots,
                       export_sweep)
-from .io import atomic_write_text, output_transaction, strict_json
+from .io import atomic_write_text, check_out, output_transaction, strict_json
 from .result import Result, divergence_info
 from .scenario import Scenario, load_scenario
 
 __all__ = ["run_outputs", "compare", "sweep", "parse_param", "metrics_csv", "check_controllers",
            "check_formats", "swept_controller", "export_plots", "export_sweep", "write_json",
-           "RUN_OUTPUTS", "PLOT_STEMS", "FIGURE_FORMATS", "MAX_WORKERS", "MAX_RUNS",
-           "DASK_TIMEOUT"]
+           "RUN_OUTPUTS", "SWEEP_OUTPUTS", "COMPARE_OUTPUTS", "VIEW_OUTPUTS", "PLOT_STEMS",
+           "FIGURE_FORMATS", "MAX_WORKERS", "MAX_RUNS", "DASK_TIMEOUT"]
 
 # the files `run` writes (glob patterns): a rerun replaces exactly these; a bare result.npz
 # (the first controller's file before every controller had result_<name>.npz) is dropped
 RUN_OUTPUTS = ("result_*.npz", "result.npz", "metrics.json", "metrics.csv", "animation.html",
                *(f"{stem}.{fmt}" for stem in PLOT_STEMS for fmt in FIGURE_FORMATS))
+SWEEP_OUTPUTS = ("sweep.json", *(f"sweep.{fmt}" for fmt in FIGURE_FORMATS))
+COMPARE_OUTPUTS = ("compare.json",)
+VIEW_OUTPUTS = ("animation.html", *(f"{stem}.{fmt}" for stem in PLOT_STEMS
+                                    for fmt in FIGURE_FORMATS))
 MAX_WORKERS = 256  # --workers above this is refused; the processes used are also capped at
 #                    the CPU count and the number of runs (results do not depend on it)
 MAX_RUNS = 10_000  # sweep grid size: every combination is validated before any run
@@ -69,10 +74,16 @@ def metrics_csv(metrics: dict[str, dict]) -> str:
     return buf.getvalue()
 
 
-def check_controllers(sc: Scenario, controllers: Iterable[str] | None) -> list[str]:
-    """The controller keys to run (default: all of the scenario's), checked before any
-    simulation: known to the scenario, each once, usable in a file name."""
-    names = list(sc.controller_names if controllers is None else controllers)
+def check_controllers(sc: Scenario, controllers: Iterable[str] | str | None) -> list[str]:
+    """The controller keys to run (default: all of the scenario's; a str is one key),
+    checked before any simulation: known to the scenario, each once, usable in a file name."""
+    if isinstance(controllers, str):
+        controllers = [controllers]
+    try:
+        names = list(sc.controller_names if controllers is None else controllers)
+    except TypeError:
+        raise ConfigError("controllers", repr(controllers), "a controller key or a list of "
+                          "controller keys") from None
     if not names:
         raise ConfigError("--controllers", "", "at least one controller key of the scenario")
     for name in names:
@@ -89,7 +100,7 @@ def check_controllers(sc: Scenario, controllers: Iterable[str] | None) -> list[s
     return names
 
 
-def run_outputs(sc: Scenario, out: str | Path, controllers: Iterable[str] | None = None, *,
+def run_outputs(sc: Scenario, out: str | Path, controllers: Iterable[str] | str | None = None, *,
                 plots: bool = True, animation: bool = True,
                 progress: Callable[[str, float], None] | None = None,
                 formats: Iterable[str] | None = None) -> dict[str, dict]:
@@ -103,6 +114,7 @@ def run_outputs(sc: Scenario, out: str | Path, controllers: Iterable[str] | None
     interrupts the run; a second command writing into it meanwhile is refused."""
     names = check_controllers(sc, controllers)
     formats = check_formats(formats)
+    check_out(out)  # a path no folder can have is refused before any run
     results: dict[str, Result] = {}
     metrics: dict[str, dict] = {}
     with output_transaction(out, RUN_OUTPUTS) as stage:
@@ -124,7 +136,7 @@ def run_outputs(sc: Scenario, out: str | Path, controllers: Iterable[str] | None
     return metrics
 
 
-def compare(sc: Scenario, controllers: Iterable[str] | None = None) -> dict:
+def compare(sc: Scenario, controllers: Iterable[str] | str | None = None) -> dict:
     """The `compare` JSON: per controller, per joint max/RMS error (rad or m, after
     ``settle`` s) and divergence (every controller key is checked before the first run)."""
     names = check_controllers(sc, controllers)
@@ -187,13 +199,56 @@ def _batch_job(args: tuple[str, list[dict], str, int]) -> list[dict]:
     return [{"params": ov, **row} for ov, row in zip(overrides, rows)]
 
 
-def _ignore_interrupts() -> None:
+def _ignore_interrupts(parent: int | None = None) -> None:
     """Pool worker initializer: Ctrl-C reaches the whole process group; only the parent
-    handles it (and ends the workers), so no worker prints a traceback."""
+    handles it (and ends the workers), so no worker prints a traceback. A worker also dies
+    with its parent (``parent``: its pid), even one killed by SIGKILL: Linux
+    ``prctl(PR_SET_PDEATHSIG, SIGKILL)``, and everywhere a daemon thread that exits the
+    worker once the parent is gone."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if parent is None:
+        return
+    _parent_death_guard(parent)
+
+
+def _parent_alive(parent: int, ppid: int) -> bool:
+    if os.getppid() != ppid:  # re-parented: the process that forked us is gone
+        return False
+    try:
+        os.kill(parent, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # exists, not ours to signal
+        pass
+    return True
+
+
+def _parent_death_guard(parent: int, interval: float = 0.5) -> None:
+    import signal
+    import sys
+    import threading
+    import time
+
+    ppid = os.getppid()
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover
+            pass
+    if not _parent_alive(parent, ppid):  # died before the guard was set
+        os._exit(1)
+
+    def watch() -> None:
+        while _parent_alive(parent, ppid):
+            time.sleep(interval)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="tdcac-parent-guard", daemon=True).start()
 
 
 def check_workers(workers: Any, jobs: int | None = None) -> int:
@@ -237,7 +292,13 @@ def _check_grid(scenario: str, params: dict[str, list[Any]], controller: str | N
             if gains_only:
                 sc.controller(controller, {k[len(prefix):]: v for k, v in overrides.items()})
             else:
-                load_scenario(scenario, overrides)
+                joints = load_scenario(scenario, overrides).robot.joint_names
+                if list(joints) != list(sc.robot.joint_names):
+                    # the sweep's header names one set of joints for every run
+                    raise ConfigError("--param", ", ".join(keys), f"changes the robot's joints "
+                                      f"(from {', '.join(sc.robot.joint_names)} to "
+                                      f"{', '.join(joints)}); a sweep compares runs on the "
+                                      "same joints: sweep each robot in its own command")
         except TdcacError as exc:
             raise _with_combo(exc, overrides) from None
     return sc, controller, jobs
@@ -322,7 +383,8 @@ def sweep(scenario: str, params: dict[str, list[Any]], controller: str | None = 
 
 
 def _process_pool(jobs: list, workers: int, progress: Callable[[int, int], None] | None) -> list:
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts,
+                               initargs=(os.getpid(),))
     rows = []
     try:
         for i, row in enumerate(pool.map(_job, jobs)):
@@ -330,15 +392,44 @@ def _process_pool(jobs: list, workers: int, progress: Callable[[int, int], None]
             if progress:
                 progress(i + 1, len(jobs))
     except BrokenProcessPool as exc:  # a worker was killed (out of memory, a signal)
+        _end_pool(pool)
         raise TdcacError(f"a sweep worker process died ({exc}); rerun with fewer --workers "
                          "or --executor serial") from None
     except BaseException:  # Ctrl-C, SIGTERM: do not wait for the running jobs
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            proc.terminate()
+        _end_pool(pool)
         raise
     pool.shutdown()
     return rows
+
+
+def _end_pool(pool: ProcessPoolExecutor) -> None:
+    """End a pool at once, its workers gone when this returns (SIGINT and SIGTERM are held
+    meanwhile, so a second Ctrl-C cannot leave them running; it is delivered after)."""
+    import signal
+
+    blockable = hasattr(signal, "pthread_sigmask")
+    if blockable:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        procs = list((getattr(pool, "_processes", None) or {}).values())  # None after shutdown
+        for proc in procs:
+            with contextlib.suppress(Exception):
+                proc.terminate()
+        with contextlib.suppress(Exception):
+            pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            with contextlib.suppress(Exception):
+                proc.join(2.0)
+                if proc.is_alive():
+                    proc.kill()
+                    proc.join(1.0)
+        thread = getattr(pool, "_executor_manager_thread", None)
+        if thread is not None:
+            with contextlib.suppress(Exception):
+                thread.join(2.0)
+    finally:
+        if blockable:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _dask(jobs: list, scheduler: str | None, timeout: float) -> list:

@@ -40,7 +40,8 @@ from .result import Result
 from .robot import Robot
 from .robot_loading import ACTUATOR_SCHEMA, FRICTION_SCHEMA, SENSOR_SCHEMA
 from .schema import (BOOLEAN, IDENTIFIER, INTEGER, JOINTS, NAME_OR_TABLE, NUMBER, NUMBERS,
-                     STRING, TABLE, TABLES, Field, Schema, check_field, num, validate)
+                     STRING, TABLE, TABLES, Field, Schema, check_field, file_integers, num,
+                     validate)
 from .simulation import SimOptions, simulate
 from .trajectory import (TRAJECTORY_SCHEMA, Trajectory, check_below_nyquist, check_within_limits,
                          load_trajectory, trajectory_from_dict)
@@ -125,7 +126,7 @@ _ROBOT_TABLE = Schema("robot", (
 ))
 SCENARIO_SCHEMA = Schema("scenario", (
     Field("name", STRING, "display name; default: the file name"),
-    Field("description", STRING, "free text, not used"),
+    Field("description", STRING, "free text, not used", allow_empty=True),
     Field("robot", NAME_OR_TABLE, "bundled or example-robot-data robot, a .urdf/.toml path, or "
           "a table", required=True, table=_ROBOT_TABLE),
     Field("trajectory", NAME_OR_TABLE, "a name in trajectories/, a .toml path, or an inline "
@@ -295,7 +296,11 @@ def scenario_from_dict(spec: dict, name: str = "scenario") -> Scenario:
     try:
         nominal = nominal.with_params(**overrides) if overrides else nominal
     except ConfigError as exc:
-        raise ConfigError(f"robot.{exc.field}", exc.value, exc.allowed) from None
+        # a key of the top-level [sensor] table is named as it was written
+        top = any(str(exc.field) == f"sensor.{k}" or str(exc.field).startswith(f"sensor.{k}[")
+                  for k in s.get("sensor", {}))
+        field = str(exc.field) if top else f"robot.{exc.field}"
+        raise type(exc)(field, exc.value, exc.allowed) from None
     robot = nominal.with_params(payload=get("payload"), payload_com=get("payload_com"))
     tspec = s["trajectory"]
     traj = (load_trajectory(tspec, robot.n) if isinstance(tspec, str)
@@ -327,6 +332,8 @@ def load_scenario(name: str | Path, overrides: dict[str, Any] | None = None) -> 
     else:
         raise UnknownNameError("scenario", s, bundled_scenarios())
     spec = load_toml(path, "scenario file")
+    with file_integers():  # in a file an integer is written as one (10, not 10.0)
+        validate(SCENARIO_SCHEMA, spec)
     for key, value in (overrides or {}).items():
         apply_override(spec, key, value)
     return scenario_from_dict(spec, name=path.stem)

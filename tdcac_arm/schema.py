@@ -14,6 +14,8 @@ tdcac_arm.robot_loading, ``TRAJECTORY_SCHEMA`` in tdcac_arm.trajectory.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses as dc
 import math
 import numbers
@@ -26,7 +28,8 @@ import numpy as np
 from .errors import ConfigError, UnknownNameError
 
 __all__ = ["Field", "Schema", "validate", "check_field", "walk", "describe_range", "num",
-           "reference_markdown", "NUMBER", "INTEGER", "BOOLEAN", "STRING", "JOINTS", "NUMBERS",
+           "reference_markdown", "file_integers", "NUMBER", "INTEGER", "BOOLEAN", "STRING",
+           "JOINTS", "NUMBERS",
            "STRINGS", "TABLE", "NAME_OR_TABLE", "TABLES", "IDENTIFIER", "MAX_JOINTS"]
 
 # Field kinds (also the "type" column of docs/scenarios.md).
@@ -67,6 +70,7 @@ class Field:
         size: exact length of a NUMBERS list.
         special: strings a numeric field also takes (``mbar = "auto"``).
         table: schema of a TABLE, NAME_OR_TABLE or of each entry of a TABLES field.
+        allow_empty: a string may be "" (free text); otherwise it must not be empty.
     """
 
     name: str
@@ -85,6 +89,7 @@ class Field:
     size: int | None = None
     special: tuple[str, ...] = ()
     table: "Schema | None" = None
+    allow_empty: bool = False
 
 
 @dc.dataclass(frozen=True)
@@ -180,8 +185,26 @@ def _number(f: Field, v: Any, name: str) -> Any:
     return v
 
 
+_FILE_INTEGERS: contextvars.ContextVar[bool] = contextvars.ContextVar("file_integers",
+                                                                     default=False)
+
+
+@contextlib.contextmanager
+def file_integers() -> Iterator[None]:
+    """Within the block, integer fields must be integers (as a TOML file gives them): an
+    integral float such as 10.0, accepted from the Python API, is refused."""
+    token = _FILE_INTEGERS.set(True)
+    try:
+        yield
+    finally:
+        _FILE_INTEGERS.reset(token)
+
+
 def _integer(f: Field, v: Any, name: str) -> int:
-    # an integral float (10.0, e.g. from --param) is accepted as that integer
+    # from the Python API an integral float (10.0) is accepted as that integer; in a file
+    # (file_integers) it must be written as an integer
+    if isinstance(v, float) and v.is_integer() and _FILE_INTEGERS.get():
+        raise ConfigError(name, v, f"{_allowed(f)} (write {int(v)}, not {v!r})")
     ok = isinstance(v, (int, np.integer)) or (isinstance(v, float) and v.is_integer())
     if isinstance(v, (bool, np.bool_)) or not ok:
         raise ConfigError(name, v, f"{_allowed(f)}; got {_what(v)}")
@@ -194,6 +217,8 @@ def _string(f: Field, v: Any, name: str) -> str:
         raise ConfigError(name, v, f"{_allowed(f)}; got {_what(v)}")
     if "\x00" in v or len(v) > MAX_STRING:
         raise ConfigError(name, v, f"a string without NUL characters, at most {MAX_STRING} long")
+    if not v and not f.allow_empty:
+        raise ConfigError(name, v, "a non-empty string" + (f" ({f.doc})" if f.doc else ""))
     if f.choices and v not in f.choices:
         raise ConfigError(name, v, "one of: " + ", ".join(f.choices))
     if f.pattern and not re.fullmatch(f.pattern, v):

@@ -78,6 +78,9 @@ class Encoder:
                 raise ConfigError("sensor", "resolution and counts_per_rev", "give only one of them")
             cpr = per_joint("sensor.counts_per_rev", spec.pop("counts_per_rev"), n, min_value=0,
                             strict=True)
+            if (cpr < 1).any():  # below one count per revolution is no encoder
+                raise ConfigError("sensor.counts_per_rev", cpr.tolist(), "at least 1 count per "
+                                  "revolution (or give resolution, rad or m)")
             spec["resolution"] = 2 * np.pi / cpr
         return cls.create(n, **spec)
 

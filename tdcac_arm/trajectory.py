@@ -16,7 +16,8 @@ from ._data import bundled_names, data_dir
 from ._params import call_with_keywords, per_joint, positive_float
 from .errors import ConfigError, UnknownNameError
 from .io import load_toml
-from .schema import JOINTS, NUMBER, STRING, Field, Schema, check_field, validate
+from .schema import (JOINTS, MAX_JOINTS, NUMBER, STRING, Field, Schema, check_field,
+                     file_integers, validate)
 
 __all__ = ["Trajectory", "DecayingSine", "Quintic", "load_trajectory", "trajectory_from_dict",
            "check_within_limits", "check_below_nyquist", "TRAJECTORY_SCHEMA"]
@@ -164,7 +165,7 @@ def _position(name: str, doc: str, **kw: Any) -> Field:
 
 TRAJECTORY_SCHEMA = Schema("trajectory", (
     Field("type", STRING, "kind of reference", required=True, choices=tuple(_TYPES)),
-    Field("description", STRING, "free text, not used"),
+    Field("description", STRING, "free text, not used", allow_empty=True),
 ), tag="type", tag_what="trajectory type", variants={
     "decaying_sine": (
         _position("amplitude", "A of eq. 28: q_d = offset + A (1 - exp(-w t)) sin(w t)",
@@ -185,14 +186,24 @@ TRAJECTORY_SCHEMA = Schema("trajectory", (
 def trajectory_from_dict(spec: dict, n: int) -> Trajectory:
     """Build a trajectory for ``n`` joints from a dict with a ``type`` key, checked against
     :data:`TRAJECTORY_SCHEMA` first (ConfigError / UnknownNameError naming ``trajectory.<key>``)."""
+    n = _check_n(n)
     spec = validate(TRAJECTORY_SCHEMA, spec, "trajectory.")
     kind = spec.pop("type")
     spec.pop("description", None)
     return call_with_keywords(f"trajectory ({kind})", _TYPES[kind].create, n, spec)
 
 
+def _check_n(n: Any) -> int:
+    """The number of joints ``n``: an integer from 1 to MAX_JOINTS (ConfigError otherwise)."""
+    if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or not (
+            1 <= n <= MAX_JOINTS):
+        raise ConfigError("n", n, f"the number of joints: an integer >= 1 and <= {MAX_JOINTS}")
+    return int(n)
+
+
 def load_trajectory(name: str | Path, n: int) -> Trajectory:
     """A bundled trajectory by name (trajectories/<name>.toml) or a TOML path."""
+    n = _check_n(n)
     s = check_field(Field("trajectory", STRING, "name or path"), str(name) if isinstance(
         name, Path) else name, "trajectory")
     if s in bundled_names("trajectories"):
@@ -201,7 +212,10 @@ def load_trajectory(name: str | Path, n: int) -> Trajectory:
         path = Path(s)
     else:
         raise UnknownNameError("trajectory", s, bundled_names("trajectories"))
-    return trajectory_from_dict(load_toml(path, "trajectory file"), n)
+    spec = load_toml(path, "trajectory file")
+    with file_integers():
+        validate(TRAJECTORY_SCHEMA, spec, "trajectory.")
+    return trajectory_from_dict(spec, n)
 
 
 def check_below_nyquist(traj: Any, period: float) -> None:

@@ -6,6 +6,8 @@ import json
 
 import pytest
 
+from tdcac_arm.io import MANIFEST
+
 from tdcac_arm.cli import main
 
 
@@ -92,7 +94,8 @@ def test_run_refuses_before_simulating_and_leaves_nothing(capsys, spec, extra, n
 def test_a_bad_sweep_value_is_exit_2_with_every_executor(capsys, executor, values):
     one_line_error(capsys, ["sweep", "paper_linear_motor", "--controller", "tdc", "--param",
                             f"controllers.tdc.kp={values}", "--executor", executor,
-                            "--scheduler", "tcp://127.0.0.1:9"], "controllers.tdc")
+                            *(["--scheduler", "tcp://127.0.0.1:9"] if executor == "dask" else [])],
+                   "controllers.tdc")
 
 
 @pytest.mark.parametrize("argv, needle", [
@@ -242,7 +245,7 @@ def test_sweep_json_and_sweep_json_file_are_strict(capsys, tmp_path):
     assert d["null_reasons"]["runs[0].params.robot.actuator.voltage_limit"].endswith("(Infinity)")
     bad = d["runs"][1]
     assert bad["diverged"] is True and bad["divergence_detail"]["t"] > 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.json", "sweep.png"]
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != MANIFEST) == ["sweep.json", "sweep.png"]
 
 
 # ------------------------------------------------------------ finding things (issue 13)

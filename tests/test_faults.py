@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pytest
 
+from tdcac_arm.io import MANIFEST
+
 SPEC = """name = "{name}"
 robot = "linear_motor"
 trajectory = "paper_decaying_sine"
@@ -65,7 +67,7 @@ def sets(tmp_path_factory):
 def assert_old_or_new(out: Path, old: dict, new: dict) -> str:
     """The folder is one complete set, byte for byte; which one."""
     now = snapshot(out)
-    assert not [n for n in now if n.startswith(".")], now.keys()  # no temp file inside
+    assert not [n for n in now if n.startswith(".") and n != MANIFEST], now.keys()  # no temp file inside
     for label, ref in (("old", old), ("new", new)):
         if now.keys() == ref.keys():
             bad = [n for n in now if now[n] != ref[n]]
@@ -169,4 +171,4 @@ def test_sigterm_while_sweeping_exits_143_with_one_line(sets, tmp_path):
     assert "Traceback" not in err and err.strip().count("\n") <= 0
     if proc.returncode == 143:
         assert (tmp_path / "sweep.json").read_text() == "old"
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".") and p.name != MANIFEST]

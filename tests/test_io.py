@@ -144,7 +144,7 @@ def test_load_toml_bad_toml_is_a_format_error_naming_it(tmp_path, content):
 def test_load_toml_unreadable_path_is_a_format_error_naming_it(tmp_path):
     with pytest.raises(FormatError) as info:
         load_toml(tmp_path)  # a directory
-    assert str(info.value).startswith(f"file {str(tmp_path)!r} cannot be read")
+    assert str(info.value).startswith(f"file {str(tmp_path)!r} is a directory")
 
 
 def test_load_toml_accepts_a_utf8_byte_order_mark(tmp_path):
@@ -214,15 +214,18 @@ OWNED = ("result*.npz", "metrics.json")
 
 
 def test_a_transaction_replaces_the_whole_folder(tmp_path):
-    out = make_set(tmp_path / "out", **{"result.npz": "old", "result_tdcac.npz": "old",
-                                        "metrics.json": "old", "notes.txt": "mine"})
+    out = make_set(tmp_path / "out", **{"notes.txt": "mine"})
+    with tio.output_transaction(out, OWNED) as stage:  # the first run: its files go in the manifest
+        for name in ("result.npz", "result_tdcac.npz", "metrics.json"):
+            (stage / name).write_text("old")
     with tio.output_transaction(out, OWNED) as stage:
         assert stage.parent == tmp_path and stage.name.startswith(".out.new-")
-        assert listing(stage) == ["notes.txt"]  # the user's file is carried over
+        assert [n for n in listing(stage) if n != tio.MANIFEST] == ["notes.txt"]  # user file kept
         (stage / "result.npz").write_text("new")
         (stage / "metrics.json").write_text("new")
         assert (out / "result_tdcac.npz").read_text() == "old"  # old set intact meanwhile
-    assert listing(out) == ["metrics.json", "notes.txt", "result.npz"]  # no result_tdcac.npz
+    assert [n for n in listing(out) if n != tio.MANIFEST] == ["metrics.json", "notes.txt",
+                                                              "result.npz"]  # no result_tdcac.npz
     assert (out / "result.npz").read_text() == "new" and (out / "notes.txt").read_text() == "mine"
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
 

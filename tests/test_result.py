@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from tdcac_arm import DivergenceError, FormatError
+from tdcac_arm import DivergenceError, FormatError, errors
 from tdcac_arm.controllers import TDCAC
 from tdcac_arm.result import FORMAT_VERSION, Result, summary_row
 from tdcac_arm.scenario import load_scenario
@@ -47,7 +47,8 @@ def test_metrics_by_hand_after_settle():
     assert m.max_abs_error == pytest.approx([1.5, 2.0], abs=1e-12)  # the 5.0 and -9.0 came before
     assert m.rms_error == pytest.approx(np.sqrt((kept**2).mean(axis=0)), rel=1e-12)
     assert m.rms_error[1] == pytest.approx(np.sqrt((1 + 4 + 4) / 8), rel=1e-12)
-    assert m.reversal_max_error == pytest.approx([0.7, 0.0], abs=1e-12)
+    assert m.reversal_max_error[0] == pytest.approx(0.7, abs=1e-12)
+    assert m.reversal_max_error[1] is None and "joint 'b'" in m.null_reason  # no reversal
     assert m.effort_rms == pytest.approx([3.0, np.sqrt((np.arange(3.0, 11.0) ** 2).mean())], rel=1e-12)
     # total variation of the applied command counts every sample, settled or not
     assert m.command_total_variation == pytest.approx([1 + 1 + 2 + 1 + 1, 0.0], abs=1e-12)
@@ -63,14 +64,20 @@ def test_metrics_without_settle_and_with_a_wider_window():
     assert wider.reversal_max_error[0] == pytest.approx(3.0, abs=1e-12)
     late = synthetic().metrics(settle=0.55)  # the reversal window lies before the settle time
     assert late.reversal_max_error[0] == pytest.approx(0.2, abs=1e-12)  # sample 6 only
-    everything = synthetic().metrics(settle=5.0)  # nothing after settle: every sample counts
+    everything = synthetic().metrics(settle=1.05)  # nothing after settle: every sample counts
     assert everything.max_abs_error == m.max_abs_error
+    for settle in (1.1, 5.0, 1e300):  # at or beyond the duration (1.1 s): refused
+        with pytest.raises(errors.ConfigError, match="settle .*below the result's duration"):
+            synthetic().metrics(settle=settle)
 
 
 def test_summary_rows():
     r = synthetic()
     row = r.summary(settle=0.25, extra=("reversal_max_error",))
-    assert set(row) == {"max_abs_error", "rms_error", "reversal_max_error", "diverged"}
+    assert set(row) == {"max_abs_error", "rms_error", "reversal_max_error", "diverged",
+                        "null_reason"}  # joint b has no reversal: null, with the reason
+    assert row["reversal_max_error"][1] is None and "joint 'b'" in row["null_reason"]
+    assert set(r.summary(settle=0.25)) == {"max_abs_error", "rms_error", "diverged"}
     assert row["diverged"] is False and row["max_abs_error"] == pytest.approx([1.5, 2.0])
     err = DivergenceError(0.7, "b", "|error| 2 > bound 1")
     bad = summary_row([1.0], [0.5], err)
@@ -216,7 +223,8 @@ def test_a_run_diverged_at_t0_has_null_metrics_with_a_reason():
     assert m.max_abs_error == [None, None] and m.command_total_variation == [None, None]
     assert m.diverged and "diverged at t = 0 s" in m.null_reason
     assert m.to_dict()["null_reason"] == m.null_reason
-    assert "null_reason" not in synthetic().metrics().to_dict()
+    assert synthetic().metrics().to_dict()["null_reason"].startswith(  # b never reverses
+        "reversal_max_error is null for joint 'b'")
     row = empty.summary()
     assert row["max_abs_error"] == [None, None] and row["null_reason"] == m.null_reason
     assert row["divergence_detail"] == {"t": 0.0, "joint": "a",

@@ -10,6 +10,8 @@ import json
 import numpy as np
 import pytest
 
+from tdcac_arm.io import MANIFEST
+
 from tdcac_arm import ConfigError, runner
 from tdcac_arm.controllers.base import Controller
 from tdcac_arm.result import Result
@@ -49,7 +51,7 @@ def short_run(tmp_path_factory):
 
 def test_run_outputs_writes_the_documented_files(short_run):
     _, out, metrics = short_run
-    assert sorted(p.name for p in out.iterdir()) == [
+    assert sorted(p.name for p in out.iterdir() if p.name != MANIFEST) == [
         "metrics.csv", "metrics.json", "result_tdc.npz", "result_tdcac.npz"]  # no plots, no html
     assert list(metrics) == ["tdc", "tdcac"]
 
@@ -87,7 +89,8 @@ def test_metrics_csv_has_the_values_of_metrics_json(short_run):
     for r in rows:
         m = doc[r["controller"]]
         for c in CSV_COLUMNS:
-            assert float(r[c]) == m[c][0], c  # repr(float) round-trips exactly
+            # repr(float) round-trips exactly; a null metric (e.g. no reversal) is an empty cell
+            assert (r[c] == "") if m[c][0] is None else (float(r[c]) == m[c][0]), c
         assert r["diverged"] == str(m["diverged"])
 
 
@@ -114,7 +117,7 @@ def test_run_outputs_with_a_chosen_controller_writes_its_result_under_its_key(tm
     metrics = run_outputs(load_scenario(spec), tmp_path / "o", ["tdcac"], plots=False,
                           animation=False)
     assert list(metrics) == ["tdcac"]
-    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [
+    assert sorted(p.name for p in (tmp_path / "o").iterdir() if p.name != MANIFEST) == [
         "metrics.csv", "metrics.json", "result_tdcac.npz"]
     assert Result.load(tmp_path / "o" / "result_tdcac.npz").metadata["controller_key"] == "tdcac"
 
@@ -141,7 +144,8 @@ def test_compare_is_the_summary_of_each_run(short_run):
     assert d["scenario"] == "short_motor" and d["joints"] == ["slider"]
     assert d["joint_types"] == ["prismatic"] and d["settle"] == 0.1
     row = d["controllers"]["tdcac"]
-    assert set(row) == {"max_abs_error", "rms_error", "reversal_max_error", "diverged"}
+    assert set(row) - {"null_reason"} == {"max_abs_error", "rms_error", "reversal_max_error",
+                                          "diverged"}
     for k in ("max_abs_error", "rms_error", "reversal_max_error"):
         assert row[k] == metrics["tdcac"][k]
     assert row["diverged"] is False
@@ -319,12 +323,12 @@ def test_a_rerun_replaces_the_folder_and_honours_csv_false(tmp_path):
     spec.write_text(TINY)
     out = tmp_path / "o"
     run_outputs(load_scenario(spec), out, plots=False, animation=False)
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.csv", "metrics.json",
+    assert sorted(p.name for p in out.iterdir() if p.name != MANIFEST) == ["metrics.csv", "metrics.json",
                                                     "result_tdc.npz", "result_tdcac.npz"]
     spec.write_text(TINY.replace(
         'name = "short_motor"', 'name = "short_motor"\noutputs = { csv = false }'))
     run_outputs(load_scenario(spec), out, ["tdcac"], plots=False, animation=False)
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "result_tdcac.npz"]
+    assert sorted(p.name for p in out.iterdir() if p.name != MANIFEST) == ["metrics.json", "result_tdcac.npz"]
 
 
 # ---------------------------------------------------- a run that diverges at t = 0

@@ -48,6 +48,34 @@ REVERSAL_LABEL = "reference velocity reversal"
 _REVERSAL: dict[str, Any] = {"color": "0.6", "ls": "-", "lw": 0.6, "zorder": 0}
 _WIDTH = {1: 6.0, 2: 7.5, 3: 9.0}  # figure width (in) per number of grid columns
 _META = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}  # reproducible files
+MAX_PANELS = 24  # joint panels per new figure: beyond, the worst joints by max |e|
+_HUGE = 1e300  # |values| above this (or non-finite) are not drawn: axis ranges stay finite
+
+
+def _clean(a: Any) -> np.ndarray:
+    """``a`` as floats with non-finite values and |values| > 1e300 masked (NaN, not drawn),
+    so autoscaled axis ranges and their ticks stay computable whatever the data."""
+    a = np.asarray(a, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(a) & (np.abs(a) <= _HUGE), a, np.nan)
+
+
+def _pick(runs: Mapping[str, Result], n: int, axes: Any, limit: int = MAX_PANELS
+          ) -> tuple[list[int], str]:
+    """The joints to draw and a title note: all of them into given ``axes`` or when there
+    are at most ``limit``; else the ``limit`` joints with the largest max |e| over every
+    run (in joint order), the note saying so."""
+    if axes is not None or n <= limit:
+        return list(range(n)), ""
+    worst = np.full(n, -np.inf)
+    for r in runs.values():
+        if len(r.t):
+            e = np.abs(_clean(r.error))
+            worst = np.fmax(worst, np.where(np.isnan(e), -np.inf, e).max(axis=0))
+    if not runs:
+        return list(range(limit)), f" (first {limit} of {n} joints)"
+    idx = sorted(int(i) for i in np.argsort(-worst, kind="stable")[:limit])
+    return idx, f" (worst {limit} of {n} joints by max $|e|$)"
 
 
 def line_style(k: int) -> dict[str, Any]:
@@ -197,9 +225,10 @@ def _legend(fig: Figure, axs: Sequence[Axes], created: bool) -> None:
                       fontsize=7)
 
 
-def _reversals(axs: Sequence[Axes], r: Result) -> None:
-    for ax, times in zip(axs, r.reversal_times()):
-        for tr in times:
+def _reversals(axs: Sequence[Axes], r: Result, idx: Sequence[int]) -> None:
+    times_of = r.reversal_times()
+    for ax, i in zip(axs, idx):
+        for tr in times_of[i][np.isfinite(times_of[i])]:
             ax.axvline(tr, label=REVERSAL_LABEL, **_REVERSAL)
 
 
@@ -211,13 +240,16 @@ def plot_tracking_error(results: Result | Mapping[str, Result], axes: Sequence[A
     runs = _runs(results)
     first = next(iter(runs.values()))
     units, n = joint_units(first), first.q.shape[1]
-    fig, axs, created = _grid(n, "tracking error $e = q_d - q$", axes)
+    idx, note = _pick(runs, n, axes)
+    fig, axs, created = _grid(len(idx), "tracking error $e = q_d - q$" + note, axes)
     for k, (name, r) in enumerate(runs.items()):
-        for i, ax in enumerate(axs):
-            ax.plot(r.t, r.error[:, i] * units[i].scale, lw=0.9, label=name, **line_style(k))
+        t = _clean(r.t)
+        for i, ax in zip(idx, axs):
+            ax.plot(t, _clean(r.error[:, i] * units[i].scale), lw=0.9, label=name,
+                    **line_style(k))
     if reversals:
-        _reversals(axs, first)
-    for i, ax in enumerate(axs):
+        _reversals(axs, first, idx)
+    for i, ax in zip(idx, axs):
         ax.set_title(first.joint_names[i], fontsize=9)
         ax.set_ylabel(f"$e$ ({units[i].error})")
     _legend(fig, axs, created)
@@ -235,14 +267,22 @@ def plot_command_torque(results: Result | Mapping[str, Result],
     units, cmd, n = joint_units(first), _command_units(first), first.q.shape[1]
     same = all(c == u.effort for c, u in zip(cmd, units))
     per = 1 if same else 2
-    fig, axs, created = _grid(per * n, "applied command $u$ and joint torque $\\tau$", axes,
-                              cols=None if same else 2)
+    idx, note = _pick(runs, n, axes, MAX_PANELS // per)
+    fig, axs_all, created = _grid(per * len(idx), "applied command $u$ and joint torque "
+                                  "$\\tau$" + note, axes, cols=None if same else 2)
+    axs: list[Any] = [None] * (per * n) if axes is None else list(axs_all)
+    if axes is None:  # panel of joint i at per * i, whichever joints are drawn
+        for slot, i in enumerate(idx):
+            axs[per * i:per * i + per] = axs_all[per * slot:per * slot + per]
     for k, (name, r) in enumerate(runs.items()):
-        for i in range(n):
-            axs[per * i].plot(r.t, r.applied_command[:, i], lw=0.8, label=name, **line_style(k))
+        t = _clean(r.t)
+        for i in idx:
+            axs[per * i].plot(t, _clean(r.applied_command[:, i]), lw=0.8, label=name,
+                              **line_style(k))
             if not same:
-                axs[2 * i + 1].plot(r.t, r.applied_torque[:, i], lw=0.8, label=name, **line_style(k))
-    for i in range(n):
+                axs[2 * i + 1].plot(t, _clean(r.applied_torque[:, i]), lw=0.8, label=name,
+                                    **line_style(k))
+    for i in idx:
         effort = "force" if units[i].effort == "N" else "torque"
         name = first.joint_names[i]
         if same:
@@ -253,7 +293,7 @@ def plot_command_torque(results: Result | Mapping[str, Result],
             axs[2 * i].set_ylabel(f"$u$ ({cmd[i]})")
             axs[2 * i + 1].set_title(f"{name}: joint {effort}", fontsize=9)
             axs[2 * i + 1].set_ylabel(f"$\\tau$ ({units[i].effort})")
-    _legend(fig, axs, created)
+    _legend(fig, axs_all, created)
     return fig
 
 
@@ -263,11 +303,13 @@ def plot_friction(results: Result | Mapping[str, Result], axes: Sequence[Axes] |
     runs = _runs(results)
     first = next(iter(runs.values()))
     units, n = joint_units(first), first.q.shape[1]
-    fig, axs, created = _grid(n, "friction $\\tau_f$", axes)
+    idx, note = _pick(runs, n, axes)
+    fig, axs, created = _grid(len(idx), "friction $\\tau_f$" + note, axes)
     for k, (name, r) in enumerate(runs.items()):
-        for i, ax in enumerate(axs):
-            ax.plot(r.t, r.friction_torque[:, i], lw=0.8, label=name, **line_style(k))
-    for i, ax in enumerate(axs):
+        t = _clean(r.t)
+        for i, ax in zip(idx, axs):
+            ax.plot(t, _clean(r.friction_torque[:, i]), lw=0.8, label=name, **line_style(k))
+    for i, ax in zip(idx, axs):
         ax.set_title(first.joint_names[i], fontsize=9)
         ax.set_ylabel(f"$\\tau_f$ ({units[i].effort})")
     _legend(fig, axs, created)
@@ -308,11 +350,12 @@ def plot_friction_velocity(source: Any, model: Any = "auto", axes: Sequence[Axes
     names = robot.joint_names if robot is not None else next(iter(runs.values())).joint_names
     units = joint_units(robot if robot is not None else next(iter(runs.values())))
     n = len(names)
-    fig, axs, created = _grid(n, "friction versus velocity", axes, sharex=False,
+    idx, note = _pick(runs, n, axes)
+    fig, axs, created = _grid(len(idx), "friction versus velocity" + note, axes, sharex=False,
                               xlabel="$\\dot q$ (rad/s or m/s)")
     for k, (name, r) in enumerate(runs.items()):
-        for i, ax in enumerate(axs):
-            ax.plot(r.qdot[:, i], r.friction_torque[:, i], ls="none", marker=MARKERS[k % 8],
+        for i, ax in zip(idx, axs):
+            ax.plot(_clean(r.qdot[:, i]), _clean(r.friction_torque[:, i]), ls="none", marker=MARKERS[k % 8],
                     ms=2.5, mew=0.6, mfc="none", alpha=0.6, color=COLORS[k % 8], label=name,
                     rasterized=True)  # thousands of points: keep SVG/PDF small
     law = _friction_law(model, runs, robot)
@@ -320,19 +363,22 @@ def plot_friction_velocity(source: Any, model: Any = "auto", axes: Sequence[Axes
         if v_max is not None:
             vm = np.broadcast_to(np.asarray(v_max, float), (n,))
         elif runs:
-            vm = np.max([np.abs(r.qdot).max(axis=0) for r in runs.values()], axis=0) * 1.1
+            vm = np.max([np.where(np.isnan(a), 0.0, a).max(axis=0, initial=0.0) for a in
+                         (np.abs(_clean(r.qdot)) for r in runs.values())], axis=0) * 1.1
         else:
             vm = np.where(law.stribeck_velocity > 0, 10 * law.stribeck_velocity, 1.0)
+        vm = _clean(vm)
         vm = np.where(vm > 0, vm, 1.0)
         s = np.linspace(0.0, 1.0, 400)[1:]
         v = np.concatenate([-s[::-1], [0.0, 0.0], s])[:, None] * vm  # (m, n)
         f = law.kinetic(v)
         lo, hi = law.bounds(np.zeros(n))
         f[s.size], f[s.size + 1] = lo, hi  # the stick range, drawn as a vertical segment
-        for i, ax in enumerate(axs):
+        v, f = _clean(v), _clean(f)
+        for i, ax in zip(idx, axs):
             ax.plot(v[:, i], f[:, i], color="k", lw=1.1, zorder=3,
                     label="friction model (vertical: stick range at $\\dot q = 0$)")
-    for i, ax in enumerate(axs):
+    for i, ax in zip(idx, axs):
         ax.set_title(names[i], fontsize=9)
         ax.set_xlabel(f"$\\dot q$ ({units[i].velocity})")
         ax.set_ylabel(f"$\\tau_f$ ({units[i].effort})")
@@ -358,34 +404,48 @@ def plot_comparison(results: Mapping[str, Result], settle: float = 0.0,
     runs = _runs(results)
     first = next(iter(runs.values()))
     units, joints = joint_units(first), first.joint_names
-    n, nc = len(joints), len(runs)
+    idx, note = _pick(runs, len(joints), None)  # bars of at most MAX_PANELS joints
+    n, nc = len(idx), len(runs)
     if axes is None:
         fig = new_figure((7.5, 6.0))
         ax, ax2 = fig.subplots(2, 1)
-        fig.suptitle("controllers compared")
+        fig.suptitle("controllers compared" + note)
     else:
         ax, ax2 = axes
         fig = figure_of(ax)
+        if note:
+            ax.set_title(note.strip(" ()"), fontsize=8)
     width = 0.8 / nc
     scale = np.array([u.scale for u in units])
     entries, lows = [], []
     for k, (name, r) in enumerate(runs.items()):
         m = r.metrics(settle=settle)
-        bars = ax.bar(np.arange(n) + (k - (nc - 1) / 2) * width, np.array(m.max_abs_error) * scale,
+        mx = _clean([np.nan if v is None else v for v in m.max_abs_error])
+        bars = ax.bar(np.arange(n) + (k - (nc - 1) / 2) * width, _clean(mx[idx] * scale[idx]),
                       width, color=COLORS[k % 8], hatch=HATCHES[k % 8], edgecolor="0.15", lw=0.4)
-        worst = np.abs(r.error * scale).max(axis=1)
-        (line,) = ax2.plot(r.t, worst, lw=0.8, **line_style(k))
-        lows.append(worst[(r.t >= settle) & (worst > 0)].min(initial=np.inf))
+        with np.errstate(invalid="ignore", over="ignore"):
+            e = np.abs(_clean(r.error) * scale)
+            worst = np.where(np.isnan(e), -np.inf, e).max(axis=1, initial=-np.inf)
+        worst = _clean(worst)
+        (line,) = ax2.plot(_clean(r.t), worst, lw=0.8, **line_style(k))
+        with np.errstate(invalid="ignore"):
+            lows.append(worst[(r.t >= settle) & (worst > 0)].min(initial=np.inf))
         entries.append(((bars[0], line), name))
     same = len({u.error for u in units}) == 1
+    names = [joints[i] for i in idx]
     ax.set_xticks(np.arange(n))
-    ax.set_xticklabels(joints if same else [f"{j} ({u.error})" for j, u in zip(joints, units)],
+    ax.set_xticklabels(names if same else [f"{joints[i]} ({units[i].error})" for i in idx],
                        rotation=20 if n > 3 else 0, fontsize=8)
     unit = units[0].error if same else "mrad or mm"
     ax.set_yscale("log")
     ax.set_ylabel(f"max $|e|$ after {settle:g} s ({unit})")
     ax2.set_yscale("log")
-    if np.isfinite(min(lows)):  # not decades of start-up transient from e(0) = 0
+    for a in (ax, ax2):  # nothing positive to draw (e = 0, or all masked): a linear axis
+        lim = a.dataLim
+        if not (np.isfinite(lim.y1) and lim.y1 > 0):
+            a.set_yscale("linear")
+    # not decades of start-up transient from e(0) = 0
+    if np.isfinite(min(lows)) and ax2.get_yscale() == "log":
         ax2.set_ylim(bottom=min(lows) / 3)
     ax2.set_xlabel("$t$ (s)")
     ax2.set_ylabel(f"$\\max_i |e_i|$ ({unit})")

@@ -22,3 +22,16 @@ def force_driven_motor(coulomb: float = 10.0, static: float | None = None, visco
     return Robot.load("linear_motor").with_params(
         actuator=Actuator.torque(1),
         friction=dict(coulomb=coulomb, static=static, viscous=viscous, **friction))
+
+
+# a scenario file for subprocess tests: the paper motor with TDC and TDCAC (format name, duration)
+TWO_CONTROLLER_SPEC = """name = "{name}"
+robot = "linear_motor"
+trajectory = "paper_decaying_sine"
+duration = {duration}
+[controllers.tdc]
+mbar = 0.3
+[controllers.tdcac]
+mbar = 0.3
+gamma = 1333.0
+"""

@@ -20,18 +20,10 @@ from pathlib import Path
 
 import pytest
 
+from helpers import TWO_CONTROLLER_SPEC
 from tdcac_arm.io import MANIFEST
 
-SPEC = """name = "{name}"
-robot = "linear_motor"
-trajectory = "paper_decaying_sine"
-duration = {duration}
-[controllers.tdc]
-mbar = 0.3
-[controllers.tdcac]
-mbar = 0.3
-gamma = 1333.0
-"""
+SPEC = TWO_CONTROLLER_SPEC
 CLI = [sys.executable, "-m", "tdcac_arm"]
 
 

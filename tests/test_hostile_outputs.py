@@ -12,29 +12,21 @@ from pathlib import Path
 
 import pytest
 
+from helpers import TWO_CONTROLLER_SPEC
 from tdcac_arm import io as tio
 from tdcac_arm import runner
 from tdcac_arm.cli import main
 from tdcac_arm.errors import ConfigError
 from tdcac_arm.scenario import load_scenario
 
-SPEC = """name = "hostile_\u00fc"
-robot = "linear_motor"
-trajectory = "paper_decaying_sine"
-duration = {duration}
-[controllers.tdc]
-mbar = 0.3
-[controllers.tdcac]
-mbar = 0.3
-gamma = 1333.0
-"""
+SPEC = TWO_CONTROLLER_SPEC
 CLI = [sys.executable, "-m", "tdcac_arm"]
 
 
 @pytest.fixture
 def spec(tmp_path):
     p = tmp_path / "base.toml"
-    p.write_text(SPEC.format(duration=0.2), encoding="utf-8")
+    p.write_text(SPEC.format(name="hostile_\u00fc", duration=0.2), encoding="utf-8")
     return p
 
 
@@ -217,7 +209,7 @@ def _alive(pid):
                                     (signal.SIGKILL, -9)])
 def test_t6_m2_a_signalled_process_sweep_leaves_one_line_and_no_worker(tmp_path, sig, rc):
     spec = tmp_path / "long.toml"
-    spec.write_text(SPEC.format(duration=8.0), encoding="utf-8")
+    spec.write_text(SPEC.format(name="hostile_\u00fc", duration=8.0), encoding="utf-8")
     vals = ",".join(f"{0.3 + 0.01 * i:g}" for i in range(16))
     p = subprocess.Popen([*CLI, "sweep", str(spec), "--param", f"controllers.tdc.mbar={vals}",
                           "--workers", "2", "--quiet", "--out", str(tmp_path / "s")],

@@ -2,7 +2,7 @@
 
 User errors (bad names, values, options, files) print one line on stderr and exit with
 status 2; Ctrl-C exits 130 and SIGTERM 143, each with one line, after the output folder
-was left as it was (see tdcac_arm.io.output_transaction). Every value is checked before
+was left as it was (see tdcac_arm.outdir.output_transaction). Every value is checked before
 the long work starts. JSON output (``--json``, every subcommand) is strict: never NaN or
 Infinity (null plus a reason), SI units. Text output is tables with joint names and units
 (mrad or mm per joint kind); ``--quiet`` hides progress bars only, which are drawn only
@@ -68,7 +68,7 @@ def _out_transaction(out: str | None, owned: Sequence[str]) -> Any:
     the user's files are kept), or no folder."""
     import contextlib
 
-    from .io import output_transaction
+    from .outdir import output_transaction
 
     return output_transaction(out, owned) if out else contextlib.nullcontext()
 
@@ -153,7 +153,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.live and args.json:
         raise ConfigError("--live", True, "cannot be combined with --json (the live viewer "
                           "waits for a browser and prints its URL; --json prints only JSON)")
-    from .io import check_out
+    from .outdir import check_out
 
     formats = _formats(args.formats)
     check_out(args.out)
@@ -186,7 +186,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     """`compare SCENARIO`: max and RMS |e| per joint per controller (tables in mrad or mm;
     JSON in rad or m); with ``--out DIR`` also DIR/compare.json."""
-    from .io import check_out
+    from .outdir import check_out
     from .runner import COMPARE_OUTPUTS, check_controllers, compare, write_json
     from .scenario import load_scenario
 
@@ -229,7 +229,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """`sweep SCENARIO --param KEY=V1,V2`: the cartesian product of parameter values on the
     controller the parameters name; with ``--out DIR`` also DIR/sweep.json and the plot."""
     from .exports import export_sweep
-    from .io import check_out
+    from .outdir import check_out
     from .runner import DASK_TIMEOUT, SWEEP_OUTPUTS, sweep
 
     params = _params(args.param)
@@ -295,7 +295,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     """`view RESULT.npz|RUN_DIR ...`: re-export the plots (every result overlaid) and the
     animation of saved results."""
     from .exports import export_animation, export_plots, load_results, result_robot
-    from .io import check_out, output_folder, output_transaction, replaces_cwd
+    from .outdir import check_out, output_folder, output_transaction, replaces_cwd
     from .runner import VIEW_OUTPUTS
 
     formats = _formats(args.formats)

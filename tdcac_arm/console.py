@@ -121,7 +121,7 @@ def owned_files(out: Path, patterns: Sequence[str]) -> list[str]:
     manifest, where it has one: a user's ``result_mine.npz`` is not listed), sorted."""
     import fnmatch
 
-    from .io import read_manifest
+    from .outdir import read_manifest
 
     listed = read_manifest(out)
     return sorted(p.name for p in out.iterdir()

@@ -193,12 +193,13 @@ def run_paper(out: str | Path = "paper_out", *, quiet: bool = False, workers: in
     figures (PNG); with ``write_robot_toml`` also the calibrated F_c into the bundled
     robot file. Returns the result, ``figures`` naming the files written.
 
-    DIR is replaced as a whole (:func:`tdcac_arm.io.output_transaction`): it holds the
+    DIR is replaced as a whole (:func:`tdcac_arm.outdir.output_transaction`): it holds the
     complete old or the complete new set whatever interrupts the run, and is locked
     against a second writer from the start."""
     from tqdm import tqdm
 
-    from .io import output_transaction, strict_json
+    from .io import strict_json
+    from .outdir import output_transaction
     from .paper_report import render_report
     from .viz.paper_figures import paper_figures
     from .viz.plots import save_figure

@@ -3,7 +3,7 @@
 Everything is checked before the long work: the controllers of a run, and every
 combination of a sweep's values (one rule for every executor: a bad value is a
 ConfigError before any run, never an error row). A run's output folder is replaced as a
-whole (tdcac_arm.io.output_transaction); JSON is written strictly (no NaN or Infinity).
+whole (tdcac_arm.outdir.output_transaction); JSON is written strictly (no NaN or Infinity).
 
 Sweeps run one process per job by default (``concurrent.futures``), on a
 dask.distributed cluster, or batched (``batch``: runs that differ only in the swept
@@ -31,7 +31,8 @@ from typing import Any, Callable, Iterable
 from .errors import ConfigError, TdcacError
 from .exports import (FIGURE_FORMATS, PLOT_STEMS, check_formats, export_animation, export_plots,
                       export_sweep)
-from .io import atomic_write_text, check_out, output_transaction, strict_json
+from .io import atomic_write_text, strict_json
+from .outdir import check_out, output_transaction
 from .result import Result, divergence_info
 from .scenario import Scenario, load_scenario
 
@@ -109,7 +110,7 @@ def run_outputs(sc: Scenario, out: str | Path, controllers: Iterable[str] | str 
     ``formats``, default PNG) and animation.html (every controller, see
     :func:`export_animation`). Returns metrics.json's ``controllers`` (SI units).
 
-    The folder ``out`` is replaced as a whole (:func:`tdcac_arm.io.output_transaction`):
+    The folder ``out`` is replaced as a whole (:func:`tdcac_arm.outdir.output_transaction`):
     until the last step it holds the complete old set, then the complete new set, whatever
     interrupts the run; a second command writing into it meanwhile is refused."""
     names = check_controllers(sc, controllers)

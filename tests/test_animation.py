@@ -16,11 +16,12 @@ import pytest
 from tdcac_arm import ConfigError
 from tdcac_arm.scenario import load_scenario
 from tdcac_arm.viz import export_animation_html, serve_live
-from tdcac_arm.viz.scene import (ERROR_COLORMAP, MAX_ERROR_MAGNIFICATION, PRISMATIC_ERROR_TARGET,
-                                 REVOLUTE_ERROR_TARGET, as_runs, auto_error_magnification,
-                                 auto_prismatic_scale, display_configurations, error_colors,
-                                 error_magnitude, error_unit, magnified_error_configurations,
-                                 node_keys, sample_runs)
+from tdcac_arm.viz.error_view import (ERROR_COLORMAP, MAX_ERROR_MAGNIFICATION,
+                                      PRISMATIC_ERROR_TARGET, REVOLUTE_ERROR_TARGET,
+                                      auto_error_magnification, auto_prismatic_scale,
+                                      display_configurations, error_colors, error_magnitude,
+                                      error_unit, magnified_error_configurations)
+from tdcac_arm.viz.frames import as_runs, node_keys, sample_runs
 
 
 # --------------------------------------------------------------------------- fixtures

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from tdcac_arm.io import MANIFEST
+from tdcac_arm.outdir import MANIFEST
 
 from tdcac_arm.cli import main
 

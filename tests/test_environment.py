@@ -14,20 +14,20 @@ from pathlib import Path
 import pytest
 
 import tdcac_arm
-from tdcac_arm import _kernels
+from tdcac_arm import _jit, _kernels
 
 PKG_DIR = Path(tdcac_arm.__file__).resolve().parent
 
 # A short run that compiles and calls the single-plant kernels, then says where they cached.
 RUN = """
-from tdcac_arm import Robot, _kernels
+from tdcac_arm import Robot, _jit, _kernels
 from tdcac_arm.controllers import TDC
 from tdcac_arm.simulation import simulate
 from tdcac_arm.trajectory import load_trajectory
 m = Robot.load("linear_motor")
 r = simulate(m, TDC(1, mbar=0.3), load_trajectory("paper_decaying_sine", 1), 0.05)
 assert abs(r.error).max() < 1e-3
-print("cache:", _kernels.cache_location())
+print("cache:", _jit.cache_location())
 """
 
 
@@ -147,16 +147,16 @@ def no_numba_place(tmp_path, monkeypatch):
     monkeypatch.setattr(config, "CACHE_DIR", "")
     monkeypatch.setattr(config, "CACHE_LOCATOR_CLASSES",
                         "UserProvidedCacheLocator,UserWideCacheLocator")
-    monkeypatch.setattr(_kernels, "_cache_location", None)
+    monkeypatch.setattr(_jit, "_cache_location", None)
     return config
 
 
 def test_falls_back_to_a_private_temporary_folder(tmp_path, monkeypatch, no_numba_place):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    f = _kernels._compiled(add_one)
+    f = _jit._compiled(add_one)
     assert f(1) == 2
     folder = tmp_path / f"tdcac_arm-numba-cache-{os.getuid()}"
-    assert _kernels.cache_location() == str(folder)
+    assert _jit.cache_location() == str(folder)
     assert list(folder.rglob("*add_one*.nbi"))
     assert no_numba_place.CACHE_DIR == ""  # the user's numba setting is left as it was
     assert folder.stat().st_mode & 0o077 == 0
@@ -165,9 +165,9 @@ def test_falls_back_to_a_private_temporary_folder(tmp_path, monkeypatch, no_numb
 def test_compiles_without_cache_when_nothing_is_writable(tmp_path, monkeypatch,
                                                          no_numba_place):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "a_file" / "tmp"))
-    f = _kernels._compiled(add_one)
+    f = _jit._compiled(add_one)
     assert f(2) == 3
-    assert _kernels.cache_location() is False
+    assert _jit.cache_location() is False
 
 
 def test_refuses_a_temporary_folder_others_can_write(tmp_path, monkeypatch, no_numba_place):
@@ -176,27 +176,27 @@ def test_refuses_a_temporary_folder_others_can_write(tmp_path, monkeypatch, no_n
     folder = tmp_path / f"tdcac_arm-numba-cache-{os.getuid()}"
     folder.mkdir()
     folder.chmod(0o777)
-    f = _kernels._compiled(add_one)
+    f = _jit._compiled(add_one)
     assert f(3) == 4
-    assert _kernels.cache_location() is False
+    assert _jit.cache_location() is False
     assert not list(folder.iterdir())
 
 
 def test_a_broken_cache_file_costs_a_recompilation(tmp_path, monkeypatch, no_numba_place):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    assert _kernels._compiled(add_one)(1) == 2
+    assert _jit._compiled(add_one)(1) == 2
     index = list(tmp_path.rglob("*add_one*.nbi"))
     assert index
     for path in index + list(tmp_path.rglob("*add_one*.nbc")):
         path.write_bytes(path.read_bytes()[:10])  # truncated, as after a full disk
-    fresh = _kernels._cached(add_one, _kernels.cache_location())
+    fresh = _jit._cached(add_one, _jit.cache_location())
     assert fresh(41) == 42
 
 
 def test_cache_write_failure_keeps_the_compiled_code(tmp_path, monkeypatch, no_numba_place):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    f = _kernels._compiled(add_one)
-    folder = Path(_kernels.cache_location())
+    f = _jit._compiled(add_one)
+    folder = Path(_jit.cache_location())
     shutil.rmtree(folder)
     folder.write_text("")  # the folder replaced by a file: every save fails
     try:

@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 
 from helpers import TWO_CONTROLLER_SPEC
-from tdcac_arm.io import MANIFEST
+from tdcac_arm.outdir import MANIFEST
 
 SPEC = TWO_CONTROLLER_SPEC
 CLI = [sys.executable, "-m", "tdcac_arm"]

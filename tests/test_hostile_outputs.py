@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from helpers import TWO_CONTROLLER_SPEC
+from tdcac_arm import outdir as tout
 from tdcac_arm import io as tio
 from tdcac_arm import runner
 from tdcac_arm.cli import main
@@ -39,7 +40,7 @@ def test_d1_a_rerun_keeps_user_files_named_like_outputs(tmp_path, spec, capsys):
                  "--out", str(out)]) == 0
     assert (out / "result_mine.npz").read_text() == "hello"
     assert (out / "animation.html").read_text() == "notes"
-    manifest = json.loads((out / tio.MANIFEST).read_text())
+    manifest = json.loads((out / tout.MANIFEST).read_text())
     assert "result_tdc.npz" in manifest["files"] and "result_mine.npz" not in manifest["files"]
     assert "animation.html" not in manifest["files"]
     # a rerun with another controller drops our old result only
@@ -68,7 +69,7 @@ def test_m1_sweep_and_compare_out_are_transactions(tmp_path, spec, monkeypatch):
     assert main(["sweep", str(spec), "--param", "duration=0.1", "--executor", "serial",
                  "--quiet", "--out", str(out)]) == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    assert {"sweep.json", "sweep.png", "notes.txt", tio.MANIFEST} <= set(before)
+    assert {"sweep.json", "sweep.png", "notes.txt", tout.MANIFEST} <= set(before)
 
     from tdcac_arm import exports
 

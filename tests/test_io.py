@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from tdcac_arm import outdir as tout
 from tdcac_arm import ConfigError, FormatError
-from tdcac_arm import io as tio
 from tdcac_arm.io import atomic_write, atomic_write_text, ensure_dir, load_toml
 
 
@@ -215,16 +215,16 @@ OWNED = ("result*.npz", "metrics.json")
 
 def test_a_transaction_replaces_the_whole_folder(tmp_path):
     out = make_set(tmp_path / "out", **{"notes.txt": "mine"})
-    with tio.output_transaction(out, OWNED) as stage:  # the first run: its files go in the manifest
+    with tout.output_transaction(out, OWNED) as stage:  # the first run: its files go in the manifest
         for name in ("result.npz", "result_tdcac.npz", "metrics.json"):
             (stage / name).write_text("old")
-    with tio.output_transaction(out, OWNED) as stage:
+    with tout.output_transaction(out, OWNED) as stage:
         assert stage.parent == tmp_path and stage.name.startswith(".out.new-")
-        assert [n for n in listing(stage) if n != tio.MANIFEST] == ["notes.txt"]  # user file kept
+        assert [n for n in listing(stage) if n != tout.MANIFEST] == ["notes.txt"]  # user file kept
         (stage / "result.npz").write_text("new")
         (stage / "metrics.json").write_text("new")
         assert (out / "result_tdcac.npz").read_text() == "old"  # old set intact meanwhile
-    assert [n for n in listing(out) if n != tio.MANIFEST] == ["metrics.json", "notes.txt",
+    assert [n for n in listing(out) if n != tout.MANIFEST] == ["metrics.json", "notes.txt",
                                                               "result.npz"]  # no result_tdcac.npz
     assert (out / "result.npz").read_text() == "new" and (out / "notes.txt").read_text() == "mine"
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
@@ -234,7 +234,7 @@ def test_a_transaction_replaces_the_whole_folder(tmp_path):
 def test_a_failed_transaction_leaves_the_old_set_and_no_staging_folder(tmp_path, exc):
     out = make_set(tmp_path / "out", **{"result.npz": "old", "metrics.json": "old"})
     with pytest.raises(exc):
-        with tio.output_transaction(out, OWNED) as stage:
+        with tout.output_transaction(out, OWNED) as stage:
             (stage / "result.npz").write_text("new")
             raise exc
     assert listing(out) == ["metrics.json", "result.npz"]
@@ -243,9 +243,9 @@ def test_a_failed_transaction_leaves_the_old_set_and_no_staging_folder(tmp_path,
 
 
 def test_the_fallback_swap_without_rename_exchange(tmp_path, monkeypatch):
-    monkeypatch.setattr(tio, "_exchange", lambda a, b: False)
+    monkeypatch.setattr(tout, "_exchange", lambda a, b: False)
     out = make_set(tmp_path / "out", **{"result.npz": "old"})
-    with tio.output_transaction(out, OWNED) as stage:
+    with tout.output_transaction(out, OWNED) as stage:
         (stage / "result.npz").write_text("new")
     assert (out / "result.npz").read_text() == "new"
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
@@ -257,7 +257,7 @@ def test_a_kill_between_the_two_renames_is_repaired_by_the_next_run(tmp_path):
     make_set(tmp_path / ".out.new-4567abcd", **{"result.npz": "half"})
     out = tmp_path / "out"
     with pytest.raises(RuntimeError):
-        with tio.output_transaction(out, OWNED):
+        with tout.output_transaction(out, OWNED):
             assert (out / "result.npz").read_text() == "old"  # moved back first
             raise RuntimeError
     assert not aside.exists() and listing(out) == ["result.npz"]
@@ -267,22 +267,22 @@ def test_a_kill_between_the_two_renames_is_repaired_by_the_next_run(tmp_path):
 
 def test_a_second_writer_is_refused_while_the_folder_is_locked(tmp_path):
     out = tmp_path / "out"
-    with tio.output_transaction(out, OWNED):
+    with tout.output_transaction(out, OWNED):
         with pytest.raises(ConfigError, match="another tdcac-arm command is writing") as info:
-            with tio.output_transaction(out, OWNED):
+            with tout.output_transaction(out, OWNED):
                 pass
         with pytest.raises(ConfigError, match="another tdcac-arm command"):
-            with tio.output_folder(out):
+            with tout.output_folder(out):
                 pass
     assert info.value.field == "--out"
-    with tio.output_folder(out):  # released
+    with tout.output_folder(out):  # released
         pass
 
 
 def test_a_transaction_keeps_the_folder_mode(tmp_path):
     out = make_set(tmp_path / "out", **{"result.npz": "old"})
     os.chmod(out, 0o750)
-    with tio.output_transaction(out, OWNED) as stage:
+    with tout.output_transaction(out, OWNED) as stage:
         (stage / "result.npz").write_text("new")
     assert stat.S_IMODE(out.stat().st_mode) == 0o750
 
@@ -294,7 +294,7 @@ def test_a_transaction_refuses_an_unsuitable_folder(tmp_path, monkeypatch, case)
     monkeypatch.chdir(tmp_path / "a" / "b")
     out = {"file": tmp_path / "f", "cwd": Path("."), "parent_of_cwd": tmp_path / "a"}[case]
     with pytest.raises(ConfigError) as info:
-        with tio.output_transaction(out, OWNED):
+        with tout.output_transaction(out, OWNED):
             pass
     assert info.value.field == "--out"
     assert (tmp_path / "f").read_text() == "x" and (tmp_path / "a" / "b").is_dir()
@@ -303,13 +303,13 @@ def test_a_transaction_refuses_an_unsuitable_folder(tmp_path, monkeypatch, case)
 def test_output_folder_removes_stale_temp_files_only(tmp_path):
     out = make_set(tmp_path / "out", **{"sweep.json": "old", ".hidden": "mine"})
     (out / ".sweep.json.99-0123abcd.tmp.json").write_text("{")
-    with tio.output_folder(out) as folder:
+    with tout.output_folder(out) as folder:
         assert folder == out
     assert listing(out) == [".hidden", "sweep.json"]
 
 
 def test_a_failing_second_rename_of_the_fallback_puts_the_old_set_back(tmp_path, monkeypatch):
-    monkeypatch.setattr(tio, "_exchange", lambda a, b: False)
+    monkeypatch.setattr(tout, "_exchange", lambda a, b: False)
     out = make_set(tmp_path / "out", **{"result.npz": "old"})
     real = os.rename
 
@@ -320,7 +320,7 @@ def test_a_failing_second_rename_of_the_fallback_puts_the_old_set_back(tmp_path,
 
     monkeypatch.setattr(os, "rename", rename)
     with pytest.raises(OSError):
-        with tio.output_transaction(out, OWNED) as stage:
+        with tout.output_transaction(out, OWNED) as stage:
             (stage / "result.npz").write_text("new")
     assert (out / "result.npz").read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]

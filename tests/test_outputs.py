@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-import tdcac_arm.io as tio
+from tdcac_arm import outdir as tout
 from tdcac_arm.cli import main
 from tdcac_arm.result import Result
 
@@ -35,7 +35,7 @@ def test_run_writes_a_result_per_controller_and_every_output(run_dir):
     assert {"result_tdc.npz", "result_tdcac.npz", "metrics.json", "metrics.csv",
             "animation.html", *(f"{f}.png" for f in FIGURES)} <= names
     assert "result.npz" not in names  # one naming for every controller
-    assert not [n for n in names if n.endswith(".tmp") or n.startswith(".") and n != tio.MANIFEST]
+    assert not [n for n in names if n.endswith(".tmp") or n.startswith(".") and n != tout.MANIFEST]
     for key in ("tdc", "tdcac"):
         assert Result.load(run_dir / f"result_{key}.npz").metadata["controller_key"] == key
 
@@ -64,7 +64,7 @@ def test_view_of_a_run_folder_overlays_every_controller_in_the_formats_asked(run
     d = json.loads(capsys.readouterr().out)
     assert d["controllers"] == ["tdc", "tdcac"] and d["animation"] is False
     assert sorted(d["files"]) == sorted(f"{f}.{x}" for f in FIGURES for x in ("svg", "pdf"))
-    assert sorted(p.name for p in tmp_path.iterdir() if p.name != tio.MANIFEST) == sorted(d["files"])
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != tout.MANIFEST) == sorted(d["files"])
     svg = (tmp_path / "tracking_error.svg").read_text()
     assert "tdcac" in svg and "mm" in svg  # both controllers' legend, the prismatic unit
     assert (tmp_path / "friction_velocity.pdf").read_bytes().startswith(b"%PDF")

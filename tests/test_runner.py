@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from tdcac_arm.io import MANIFEST
+from tdcac_arm.outdir import MANIFEST
 
 from tdcac_arm import ConfigError, runner
 from tdcac_arm.controllers.base import Controller

@@ -25,7 +25,8 @@ from tdcac_arm.simulation import simulate
 from tdcac_arm.trajectory import DecayingSine, load_trajectory
 from tdcac_arm.tuning import suggest_mbar
 from tdcac_arm.viz import export_animation_html, serve_live
-from tdcac_arm.viz.scene import auto_prismatic_scale, display_configurations, sample_frames
+from tdcac_arm.viz.error_view import auto_prismatic_scale, display_configurations
+from tdcac_arm.viz.frames import sample_frames
 
 ORANGE = (0.95, 0.5, 0.1)  # the linear motor's mover, robots/linear_motor.urdf
 
@@ -403,7 +404,7 @@ def test_an_unusable_mesh_is_left_out_with_one_warning(tmp_path, motor_run, mesh
 def test_geometry_that_cannot_be_built_gives_a_view_without_robot():
     from types import SimpleNamespace
 
-    from tdcac_arm.viz.scene import visual_geometry
+    from tdcac_arm.viz.geometry import visual_geometry
 
     def broken():
         raise ValueError("From file: x.cpp\nmessage: Could not load resource\nHint: ...")

@@ -67,8 +67,9 @@ import numpy as np
 
 from .._params import positive_float, positive_int
 from ..io import atomic_write_text
-from .scene import (ERROR_COLORMAP, ERROR_OPACITY, ERROR_RGB, GHOST_OPACITY, GHOST_RGB, Scene,
-                    as_runs, build_scene, check_joint_names, controller_name)
+from .error_view import ERROR_COLORMAP, ERROR_OPACITY, ERROR_RGB, GHOST_OPACITY, GHOST_RGB
+from .frames import as_runs, check_joint_names, controller_name
+from .scene import Scene, build_scene
 from .server import meshcat_server
 
 __all__ = ["export_animation_html"]

@@ -16,7 +16,8 @@ from typing import Any
 
 from .._params import positive_float
 from ..errors import ConfigError
-from .scene import as_runs, build_scene, check_joint_names
+from .frames import as_runs, check_joint_names
+from .scene import build_scene
 from .server import ZMQ_TIMEOUT_MS, meshcat_server
 
 __all__ = ["serve_live"]

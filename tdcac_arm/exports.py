@@ -56,7 +56,7 @@ def export_plots(results: dict[str, Result], out: str | Path, settle: float = 0.
 
     A figure that cannot be drawn or saved (whatever the data) does not stop the others:
     it is skipped with one warning line (:class:`UserWarning`) naming it and the reason."""
-    from .viz import plots
+    from .viz import comparison, plots
 
     formats = check_formats(formats)
     makers: dict[str, Callable[[], Any]] = {
@@ -65,7 +65,7 @@ def export_plots(results: dict[str, Result], out: str | Path, settle: float = 0.
         "friction": lambda: plots.plot_friction(results),
         "friction_velocity": lambda: plots.plot_friction_velocity(results)}
     if len(results) > 1:
-        makers["controllers_compared"] = lambda: plots.plot_comparison(results, settle)
+        makers["controllers_compared"] = lambda: comparison.plot_comparison(results, settle)
     paths: list[Path] = []
     for stem, make in makers.items():
         def save(make: Any = make, stem: str = stem) -> list[Path]:

@@ -59,7 +59,8 @@ def test_a_failing_figure_is_one_warning_and_the_others_are_written(tmp_path, mo
 
 
 def test_many_joints_are_capped_and_fast(tmp_path):
-    from tdcac_arm.viz.plots import MAX_PANELS, plot_comparison, plot_tracking_error
+    from tdcac_arm.viz.comparison import plot_comparison
+    from tdcac_arm.viz.plots import MAX_PANELS, plot_tracking_error
 
     r = make(n=120, N=100)
     start = time.perf_counter()

@@ -17,9 +17,10 @@ from matplotlib.figure import Figure
 from tdcac_arm.errors import ConfigError
 from tdcac_arm.scenario import load_scenario
 from tdcac_arm.viz import paper_figures
+from tdcac_arm.viz.comparison import plot_comparison
 from tdcac_arm.viz.plots import (REVERSAL_LABEL, line_style, plot_command_torque,
-                                 plot_comparison, plot_friction, plot_friction_velocity,
-                                 plot_result, plot_tracking_error, save_figure)
+                                 plot_friction, plot_friction_velocity, plot_result,
+                                 plot_tracking_error, save_figure)
 from tdcac_arm.viz.sweeps import plot_sweep
 
 

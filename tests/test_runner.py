@@ -12,7 +12,7 @@ import pytest
 
 from tdcac_arm.outdir import MANIFEST
 
-from tdcac_arm import ConfigError, runner
+from tdcac_arm import ConfigError, runner, sweeps
 from tdcac_arm.controllers.base import Controller
 from tdcac_arm.result import Result
 from tdcac_arm.runner import metrics_csv, parse_param, run_outputs
@@ -202,7 +202,7 @@ def no_runs(monkeypatch):
         raise AssertionError("a run started before the sweep was validated")
 
     for name in ("_job", "_batch_job", "_process_pool", "_dask"):
-        monkeypatch.setattr(runner, name, started)
+        monkeypatch.setattr(sweeps, name, started)
 
 
 @pytest.mark.parametrize("executor", ["serial", "process", "batch", "dask"])
@@ -259,7 +259,7 @@ def test_a_parameter_of_another_or_a_missing_controller_is_refused(motor_scenari
 
 def test_a_sweep_without_controller_runs_the_named_one(no_runs, monkeypatch):
     seen = []
-    monkeypatch.setattr(runner, "_job", lambda job: seen.append(job[2]) or {"params": job[1]})
+    monkeypatch.setattr(sweeps, "_job", lambda job: seen.append(job[2]) or {"params": job[1]})
     d = runner.sweep("paper_linear_motor", {"controllers.tdcac.gamma": [10.0, 100.0]},
                      executor="serial")
     assert d["controller"] == "tdcac" and seen == ["tdcac", "tdcac"]

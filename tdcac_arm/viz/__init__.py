@@ -1,6 +1,6 @@
-"""Visual outputs: matplotlib plots of results (:mod:`.plots`), the paper's figures
-(:mod:`.paper_figures`) and meshcat 3-D views (:mod:`.animation` static HTML,
-:mod:`.live` live viewer).
+"""Visual outputs: matplotlib plots of results (:mod:`.plots`), controllers compared
+(:mod:`.comparison`), the paper's figures (:mod:`.paper_figures`) and meshcat 3-D views
+(:mod:`.animation` static HTML, :mod:`.live` live viewer).
 
 Submodules are imported lazily so that plotting does not load meshcat and vice versa.
 Plot functions return figures and never switch matplotlib's backend; writing PNGs is
@@ -21,7 +21,7 @@ _LAZY = {
     "plot_friction_velocity": "plots",
     "plot_sweep": "sweeps",
     "plot_result": "plots",
-    "plot_comparison": "plots",
+    "plot_comparison": "comparison",
     "save_figure": "plots",
 }
 

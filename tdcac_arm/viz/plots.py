@@ -1,6 +1,5 @@
 """Matplotlib figures of results, ready for a paper: per-joint tracking error, command and
-torque, friction (over time and against velocity), controllers compared, parameter sweeps;
-and the one saver, :func:`save_figure` (PNG, SVG, PDF).
+torque, friction (over time and against velocity); and the one saver, :func:`save_figure` (PNG, SVG, PDF).
 
 Units follow each joint's kind (:func:`joint_units`): errors in mrad (revolute) or mm
 (prismatic), efforts in N·m or N, the command in the actuator's unit (V for a DC motor).
@@ -35,7 +34,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["plot_tracking_error", "plot_command_torque", "plot_friction", "plot_friction_velocity",
-           "plot_result", "plot_comparison", "save_figure", "joint_units",
+           "plot_result", "save_figure", "joint_units",
            "JointUnits", "line_style", "new_figure", "figure_of", "REVERSAL_LABEL"]
 
 # Okabe & Ito (2008), yellow last (weak on white); each colour has its own dash pattern.
@@ -232,15 +231,23 @@ def _reversals(axs: Sequence[Axes], r: Result, idx: Sequence[int]) -> None:
             ax.axvline(tr, label=REVERSAL_LABEL, **_REVERSAL)
 
 
+def _joint_panels(results: Result | Mapping[str, Result], axes: Sequence[Axes] | None
+                  ) -> tuple[dict[str, Result], Result, list[JointUnits], list[int], str]:
+    """The runs, the first run, its joint units, and the joints to draw with the title note
+    (:func:`_pick`): the preamble of the one-panel-per-joint time plots."""
+    runs = _runs(results)
+    first = next(iter(runs.values()))
+    units, n = joint_units(first), first.q.shape[1]
+    idx, note = _pick(runs, n, axes)
+    return runs, first, units, idx, note
+
+
 def plot_tracking_error(results: Result | Mapping[str, Result], axes: Sequence[Axes] | None = None,
                         *, reversals: bool = True) -> Figure:
     """Tracking error e = q_d - q per joint (mrad or mm) over t (s), one line per
     controller; with ``reversals``, the (first) reference's velocity reversals as thin grey
     lines with their legend entry. One axes per joint (``axes``, or a new figure)."""
-    runs = _runs(results)
-    first = next(iter(runs.values()))
-    units, n = joint_units(first), first.q.shape[1]
-    idx, note = _pick(runs, n, axes)
+    runs, first, units, idx, note = _joint_panels(results, axes)
     fig, axs, created = _grid(len(idx), "tracking error $e = q_d - q$" + note, axes)
     for k, (name, r) in enumerate(runs.items()):
         t = _clean(r.t)
@@ -300,10 +307,7 @@ def plot_command_torque(results: Result | Mapping[str, Result],
 def plot_friction(results: Result | Mapping[str, Result], axes: Sequence[Axes] | None = None) -> Figure:
     """Friction torque (N·m) or force (N) per joint over t (s), one line per controller;
     one axes per joint (``axes``, or a new figure)."""
-    runs = _runs(results)
-    first = next(iter(runs.values()))
-    units, n = joint_units(first), first.q.shape[1]
-    idx, note = _pick(runs, n, axes)
+    runs, first, units, idx, note = _joint_panels(results, axes)
     fig, axs, created = _grid(len(idx), "friction $\\tau_f$" + note, axes)
     for k, (name, r) in enumerate(runs.items()):
         t = _clean(r.t)
@@ -394,69 +398,3 @@ def plot_result(results: Result | Mapping[str, Result]) -> dict[str, Figure]:
             "command_torque": plot_command_torque(results),
             "friction": plot_friction(results),
             "friction_velocity": plot_friction_velocity(results)}
-
-
-def plot_comparison(results: Mapping[str, Result], settle: float = 0.0,
-                    axes: Sequence[Axes] | None = None) -> Figure:
-    """Per-joint max |e| (mrad or mm, after ``settle`` s) of several controllers as
-    grouped log-scale bars (colour and hatch per controller), and each one's worst-joint
-    |e| over t (s). ``axes``: the two axes to draw into (bars, traces), or None."""
-    runs = _runs(results)
-    first = next(iter(runs.values()))
-    units, joints = joint_units(first), first.joint_names
-    idx, note = _pick(runs, len(joints), None)  # bars of at most MAX_PANELS joints
-    n, nc = len(idx), len(runs)
-    if axes is None:
-        fig = new_figure((7.5, 6.0))
-        ax, ax2 = fig.subplots(2, 1)
-        fig.suptitle("controllers compared" + note)
-    else:
-        ax, ax2 = axes
-        fig = figure_of(ax)
-        if note:
-            ax.set_title(note.strip(" ()"), fontsize=8)
-    width = 0.8 / nc
-    scale = np.array([u.scale for u in units])
-    entries, lows = [], []
-    for k, (name, r) in enumerate(runs.items()):
-        m = r.metrics(settle=settle)
-        mx = _clean([np.nan if v is None else v for v in m.max_abs_error])
-        bars = ax.bar(np.arange(n) + (k - (nc - 1) / 2) * width, _clean(mx[idx] * scale[idx]),
-                      width, color=COLORS[k % 8], hatch=HATCHES[k % 8], edgecolor="0.15", lw=0.4)
-        with np.errstate(invalid="ignore", over="ignore"):
-            e = np.abs(_clean(r.error) * scale)
-            worst = np.where(np.isnan(e), -np.inf, e).max(axis=1, initial=-np.inf)
-        worst = _clean(worst)
-        (line,) = ax2.plot(_clean(r.t), worst, lw=0.8, **line_style(k))
-        with np.errstate(invalid="ignore"):
-            lows.append(worst[(r.t >= settle) & (worst > 0)].min(initial=np.inf))
-        entries.append(((bars[0], line), name))
-    same = len({u.error for u in units}) == 1
-    names = [joints[i] for i in idx]
-    ax.set_xticks(np.arange(n))
-    ax.set_xticklabels(names if same else [f"{joints[i]} ({units[i].error})" for i in idx],
-                       rotation=20 if n > 3 else 0, fontsize=8)
-    unit = units[0].error if same else "mrad or mm"
-    ax.set_yscale("log")
-    ax.set_ylabel(f"max $|e|$ after {settle:g} s ({unit})")
-    ax2.set_yscale("log")
-    for a in (ax, ax2):  # nothing positive to draw (e = 0, or all masked): a linear axis
-        lim = a.dataLim
-        if not (np.isfinite(lim.y1) and lim.y1 > 0):
-            a.set_yscale("linear")
-    # not decades of start-up transient from e(0) = 0
-    if np.isfinite(min(lows)) and ax2.get_yscale() == "log":
-        ax2.set_ylim(bottom=min(lows) / 3)
-    ax2.set_xlabel("$t$ (s)")
-    ax2.set_ylabel(f"$\\max_i |e_i|$ ({unit})")
-    from matplotlib.legend_handler import HandlerTuple
-
-    handles, labels = zip(*entries)
-    kw = {"handler_map": {tuple: HandlerTuple(ndivide=None)}, "handlelength": 4}
-    if axes is None:
-        fig.legend(handles, labels, loc="outside lower center", ncols=min(nc, 4), fontsize=8,
-                   frameon=False, **kw)
-    else:
-        ax.legend(handles, labels, loc="best", framealpha=0.85, fontsize=7, **kw)
-    return fig
-

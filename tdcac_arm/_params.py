@@ -19,7 +19,7 @@ def per_joint(field: str, value: Any, n: int, *, min_value: float | None = None,
     string is not a number), NaN, inf (unless ``allow_inf``) or a value below ``min_value``
     (``<=`` when ``strict``).
     """
-    if not _all_real(value):  # np.asarray would turn True into 1.0 and "5" into 5.0
+    if not all_real(value):  # np.asarray would turn True into 1.0 and "5" into 5.0
         raise ConfigError(field, value, "expected a number or a list of numbers")
     try:
         arr = np.asarray(value, dtype=float)
@@ -42,18 +42,18 @@ def per_joint(field: str, value: Any, n: int, *, min_value: float | None = None,
     return arr
 
 
-def _all_real(value: Any) -> bool:
+def all_real(value: Any) -> bool:
     """True for a real number (not a boolean) or a (nested) list or array of them."""
     if isinstance(value, np.ndarray):
         return value.dtype.kind in "iuf"
     if isinstance(value, (list, tuple)):
-        return all(_all_real(v) for v in value)
+        return all(all_real(v) for v in value)
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
 def positive_float(field: str, value: Any, *, strict: bool = True) -> float:
     """A finite scalar > 0 (or >= 0 when not strict); a boolean or a string is not a number."""
-    if not _all_real(value) or isinstance(value, (list, tuple)):
+    if not all_real(value) or isinstance(value, (list, tuple)):
         raise ConfigError(field, value, "expected a number")
     try:
         x = float(value)

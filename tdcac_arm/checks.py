@@ -15,13 +15,12 @@
 from __future__ import annotations
 
 import math
-import numbers
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
-from ._params import positive_float
+from ._params import all_real, positive_float
 from .errors import ConfigError, DivergenceError, ShapeError
 
 if TYPE_CHECKING:  # robot.py imports this module
@@ -161,7 +160,7 @@ def joint_array(name: str, value: Any, shape: tuple[int, ...], unit: str) -> np.
     sees it: ShapeError for another shape (a scalar too: ``[5.0]``, not ``5.0``), ConfigError
     for a non-number (booleans and text are not numbers) or a non-finite value."""
     if not (isinstance(value, np.ndarray) and value.dtype == np.float64):
-        if not _real(value):
+        if not all_real(value):
             raise ConfigError(name, value, f"expected an array of shape {shape} of numbers, {unit}")
         try:
             value = np.asarray(value, float)
@@ -178,15 +177,6 @@ def joint_array(name: str, value: Any, shape: tuple[int, ...], unit: str) -> np.
         raise ConfigError(f"{name}[{', '.join(map(str, index))}]", float(value[index]),
                           f"finite values, {unit}")
     return np.ascontiguousarray(value)
-
-
-def _real(value: Any) -> bool:
-    """True for a real number that is not a boolean, or a (nested) list or array of them."""
-    if isinstance(value, np.ndarray):
-        return value.dtype.kind in "iuf"
-    if isinstance(value, (list, tuple)):
-        return all(_real(v) for v in value)
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
 def whole_periods(duration: Any, L: float) -> int:

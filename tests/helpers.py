@@ -6,6 +6,9 @@ the repo root (``pytest -q``) and from tests/. Fixtures live in conftest.py; not
 is one.
 """
 
+import base64
+import re
+
 from tdcac_arm import Actuator, Robot
 
 # The paper's 1-DOF linear motor (robots/linear_motor.toml, eq. 25).
@@ -35,3 +38,22 @@ mbar = 0.3
 mbar = 0.3
 gamma = 1333.0
 """
+
+
+# exported meshcat pages: the embedded scene commands (test_viz, test_animation)
+def scene_commands(page: str) -> list[dict]:
+    """The meshcat commands embedded in an exported page, decoded (msgpack)."""
+    import umsgpack  # meshcat's dependency
+
+    blobs = re.findall(r'__tdcac_cmd\("([A-Za-z0-9+/=]+)"\)', page)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+def animation_tracks(page: str) -> dict[str, dict[str, list]]:
+    """path -> {track name: [values per key]} of the page's set_animation command."""
+    anims = [c for c in scene_commands(page) if c.get("type") == "set_animation"]
+    assert len(anims) == 1
+    out: dict[str, dict[str, list]] = {}
+    for a in anims[0]["animations"]:
+        out[a["path"]] = {t["name"]: [k["value"] for k in t["keys"]] for t in a["clip"]["tracks"]}
+    return out

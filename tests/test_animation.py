@@ -5,7 +5,6 @@ meshes, the live viewer's clean-up)."""
 
 from __future__ import annotations
 
-import base64
 import dataclasses
 import re
 
@@ -13,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from helpers import animation_tracks, scene_commands
 from tdcac_arm import ConfigError
 from tdcac_arm.scenario import load_scenario
 from tdcac_arm.viz import export_animation_html, serve_live
@@ -57,20 +57,6 @@ def ur5_page(ur5_runs, pages):
 
 
 # --------------------------------------------------------------------------- helpers
-def scene_commands(page: str) -> list[dict]:
-    """The meshcat commands embedded in an exported page, decoded (msgpack)."""
-    import umsgpack
-
-    blobs = re.findall(r'__tdcac_cmd\("([A-Za-z0-9+/=]+)"\)', page)
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
-
-
-def animation_tracks(page: str) -> dict[str, dict[str, list]]:
-    """path -> {track name: [values per key]} of the page's set_animation command."""
-    anims = [c for c in scene_commands(page) if c.get("type") == "set_animation"]
-    assert len(anims) == 1
-    return {a["path"]: {t["name"]: [k["value"] for k in t["keys"]] for t in a["clip"]["tracks"]}
-            for a in anims[0]["animations"]}
 
 
 def caption_of(page: str) -> str:

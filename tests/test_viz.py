@@ -3,7 +3,6 @@ render of it) and the live viewer's streaming loop."""
 
 from __future__ import annotations
 
-import base64
 import contextlib
 import os
 import random
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import animation_tracks, scene_commands
 from tdcac_arm import ConfigError, Robot
 from tdcac_arm.controllers import TDCAC
 from tdcac_arm.simulation import simulate
@@ -81,24 +81,6 @@ def meshcat_children() -> list[int]:
         if ppid == me and "meshcat.servers" in cmd:
             found.append(int(d.name))
     return found
-
-
-def scene_commands(page: str) -> list[dict]:
-    """The meshcat commands embedded in an exported page, decoded (msgpack)."""
-    import umsgpack
-
-    blobs = re.findall(r'__tdcac_cmd\("([A-Za-z0-9+/=]+)"\)', page)
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
-
-
-def animation_tracks(page: str) -> dict[str, dict[str, list]]:
-    """path -> {track name: [values per key]} of the page's set_animation command."""
-    anims = [c for c in scene_commands(page) if c.get("type") == "set_animation"]
-    assert len(anims) == 1
-    out: dict[str, dict[str, list]] = {}
-    for a in anims[0]["animations"]:
-        out[a["path"]] = {t["name"]: [k["value"] for k in t["keys"]] for t in a["clip"]["tracks"]}
-    return out
 
 
 # --------------------------------------------------------------------------- the HTML file

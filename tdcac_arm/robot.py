@@ -227,6 +227,43 @@ class Robot:
             raise UnknownNameError("joint", name, names)
         return names.index(name)
 
+    def configuration(self, q: Any) -> np.ndarray:
+        """Pinocchio configuration of joint coordinates ``q``, shape (..., n) -> (..., model.nq).
+
+        The framework's ``q`` holds one coordinate per joint (rad or m): a continuous joint's
+        multi-turn angle becomes Pinocchio's (cos, sin) pair, every other joint is copied.
+        Without continuous joints (nq == nv) ``q`` itself is returned (no copy), so results
+        of such models are bit-identical to passing ``q`` to Pinocchio directly.
+        """
+        model = self.model
+        if model.nq == model.nv:
+            return q
+        q = np.asarray(q, dtype=float)
+        out = np.empty(q.shape[:-1] + (model.nq,))
+        for j in range(1, model.njoints):
+            iq, iv = model.idx_qs[j], model.idx_vs[j]
+            if model.nqs[j] == 2 and model.nvs[j] == 1:
+                out[..., iq], out[..., iq + 1] = np.cos(q[..., iv]), np.sin(q[..., iv])
+            else:
+                out[..., iq:iq + model.nqs[j]] = q[..., iv:iv + model.nvs[j]]
+        return out
+
+    def coordinates(self, config: Any) -> np.ndarray:
+        """Inverse of :meth:`configuration`: joint coordinates (..., n) of a Pinocchio
+        configuration (..., model.nq); a continuous joint's angle is atan2(sin, cos) in (-pi, pi]."""
+        model = self.model
+        if model.nq == model.nv:
+            return np.asarray(config, dtype=float)
+        config = np.asarray(config, dtype=float)
+        out = np.empty(config.shape[:-1] + (model.nv,))
+        for j in range(1, model.njoints):
+            iq, iv = model.idx_qs[j], model.idx_vs[j]
+            if model.nqs[j] == 2 and model.nvs[j] == 1:
+                out[..., iv] = np.arctan2(config[..., iq + 1], config[..., iq])
+            else:
+                out[..., iv:iv + model.nvs[j]] = config[..., iq:iq + model.nqs[j]]
+        return out
+
     def mass_matrix(self, q: np.ndarray, data: Any = None) -> np.ndarray:
         """Joint-space inertia M(q) including armature (symmetric), kg*m^2 (kg for prismatic).
 

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-__all__ = ["error_unit", "table", "metrics_tables", "sweep_tables", "after_settle", "owned_files",
+__all__ = ["error_unit", "table", "metrics_tables", "task_space_table", "sweep_tables", "after_settle", "owned_files",
            "files_text", "inertia_units", "tune_text", "Progress", "close_bars", "stderr_is_terminal"]
 
 _OPEN: list["Progress"] = []  # bars drawn now (cleared by close_bars before an error)
@@ -76,10 +76,36 @@ def metrics_tables(title: str, joints: Sequence[str], kinds: Sequence[str],
         body = [[j, u, *(_num((m.get(key) or [None] * len(joints))[i]) for m in rows.values())]
                 for i, (j, u) in enumerate(zip(joints, units))]
         out += [f"{label} per joint", table(["joint", "unit", *names], body, left=2)]
+    out += task_space_table(rows)
     notes = _notes(rows)
     if notes:
         out += ["* diverged or failed (metrics up to that point):", *notes]
+    source = next((m["settle_source"] for m in rows.values() if m.get("settle_source")), None)
+    if source:
+        out.append(f"  {source}")
     return "\n".join(out)
+
+
+def task_space_table(rows: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """The errors at the tool (``task_space`` of each row, an end-effector reference): max and
+    RMS position error in mm and max orientation error in mrad per controller, and the IK
+    residual of the reference; [] when no row has them."""
+    have = {n: m["task_space"] for n, m in rows.items() if isinstance(m.get("task_space"), dict)}
+    if not have:
+        return []
+    first = next(iter(have.values()))
+    body = [[label, unit, *(_num(ts.get(key), 1.0) for ts in have.values())] for key, label, unit in (
+        ("max_position_error_mm", "max |e_p|", "mm"), ("rms_position_error_mm", "RMS e_p", "mm"),
+        ("max_orientation_error_mrad", "max |e_R|", "mrad"))]
+    out = [f"at the tool (frame {first.get('frame')}, forward kinematics of q vs q_d)",
+           table(["error", "unit", *have], body, left=2)]
+    ik = first.get("ik")
+    if isinstance(ik, dict):
+        out.append(f"  IK of the reference: max residual {ik.get('max_position_residual_m', 0):.2g} m"
+                   f" / {ik.get('max_orientation_residual_rad', 0):.2g} rad at the nodes, "
+                   f"{ik.get('max_interpolation_error_m', 0):.2g} m between them "
+                   f"(grid {ik.get('grid_step', 0):g} s)")
+    return out
 
 
 def sweep_tables(data: Mapping[str, Any]) -> str:

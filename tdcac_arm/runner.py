@@ -30,7 +30,7 @@ from .sweeps import check_workers as check_workers
 
 __all__ = ["run_outputs", "compare", "sweep", "parse_param", "metrics_csv", "check_controllers",
            "check_formats", "swept_controller", "export_plots", "export_sweep", "write_json",
-           "RUN_OUTPUTS", "SWEEP_OUTPUTS", "COMPARE_OUTPUTS", "VIEW_OUTPUTS", "PLOT_STEMS",
+           "run_extras", "reference_info", "RUN_OUTPUTS", "SWEEP_OUTPUTS", "COMPARE_OUTPUTS", "VIEW_OUTPUTS", "PLOT_STEMS",
            "FIGURE_FORMATS", "MAX_WORKERS", "MAX_RUNS", "DASK_TIMEOUT"]
 
 # the files `run` writes (glob patterns): a rerun replaces exactly these; a bare result.npz
@@ -112,9 +112,10 @@ def run_outputs(sc: Scenario, out: str | Path, controllers: Iterable[str] | str 
             r = sc.run(name, progress=cb)
             results[name] = r
             metrics[name] = {**r.metrics(settle=sc.settle, window=sc.window).to_dict(),
-                             **divergence_info(r.diverged)}
+                             **divergence_info(r.diverged), **run_extras(sc, r)}
             r.save(stage / f"result_{name}.npz")
-        write_json(stage / "metrics.json", {"scenario": sc.name, "controllers": metrics})
+        write_json(stage / "metrics.json", {"scenario": sc.name, "controllers": metrics,
+                                            "reference": reference_info(sc)})
         if sc.outputs.get("csv", True):
             atomic_write_text(stage / "metrics.csv", metrics_csv(metrics))
         drawable = {k: r for k, r in results.items() if len(r.t)}  # a run diverged at t = 0
@@ -133,6 +134,28 @@ def compare(sc: Scenario, controllers: Iterable[str] | str | None = None) -> dic
                            "joint_types": list(sc.robot.joint_kinds), "settle": sc.settle,
                            "controllers": {}}
     for name in names:
-        out["controllers"][name] = sc.run(name).summary(sc.settle, sc.window,
-                                                        extra=("reversal_max_error",))
+        r = sc.run(name)
+        out["controllers"][name] = {**r.summary(sc.settle, sc.window, extra=("reversal_max_error",)),
+                                    **run_extras(sc, r)}
+    out["reference"] = reference_info(sc)
     return out
+
+
+def run_extras(sc: Scenario, r: Result) -> dict[str, Any]:
+    """What a run's metrics add for its reference: ``task_space`` (errors at the tool, see
+    :func:`tdcac_arm.task_space.task_space_metrics`) for an end-effector path, and
+    ``settle_source`` when ``settle`` is the scenario's default (how it was derived)."""
+    extra: dict[str, Any] = {}
+    if getattr(sc.trajectory, "task_space", None) is not None and len(r.t):
+        from .task_space import task_space_metrics
+
+        extra["task_space"] = task_space_metrics(r, sc.robot, settle=sc.settle)
+    if sc.settle_note:
+        extra["settle_source"] = sc.settle_note
+    return extra
+
+
+def reference_info(sc: Scenario) -> dict[str, Any]:
+    """The scenario's reference as recorded in results (``type``, its settings, ``ramp`` s
+    where it has one, ``ik`` residuals of an end-effector path)."""
+    return sc.trajectory.to_dict()

@@ -42,9 +42,11 @@ from .robot_loading import ACTUATOR_SCHEMA, FRICTION_SCHEMA, SENSOR_SCHEMA
 from .schema import (BOOLEAN, IDENTIFIER, INTEGER, JOINTS, NAME_OR_TABLE, NUMBER, NUMBERS,
                      STRING, TABLE, TABLES, Field, Schema, check_field, file_integers, num,
                      validate)
+from .references.base import start_state
+from .references.startup import TRANSIENT_WARN, default_settle, startup_transient
 from .simulation import SimOptions, simulate
-from .trajectory import (TRAJECTORY_SCHEMA, Trajectory, check_below_nyquist, check_within_limits,
-                         load_trajectory, trajectory_from_dict)
+from .trajectory import (TRAJECTORY_SCHEMA, Trajectory, check_below_nyquist, check_time_range,
+                         check_within_limits, load_trajectory, trajectory_from_dict)
 
 __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "apply_override", "bundled_scenarios",
            "SCENARIO_SCHEMA", "CONTROLLER_SCHEMA", "MAX_SAMPLES", "MAX_PLANT_STEPS"]
@@ -60,8 +62,12 @@ SAMPLE_LIMITS = (  # the checks across keys, as documented in docs/scenarios.md
     "1-DOF motor runs ~6,000 samples/s with 10 substeps), and a scenario run logs every sample "
     "(80 bytes per joint and sample). Longer runs: `simulate(..., log_every=k)` from Python.",
     "`settle` is below `duration`; `sensor.delay` is below the number of samples.",
-    "The trajectory's highest frequency (`frequency_hz`, or 1 / `duration` of a quintic) is "
-    "below the Nyquist frequency 1 / (2 `period`); the trajectory stays inside the joint limits.",
+    "The trajectory's highest frequency (`frequency_hz`, a chirp's end frequency, 1 / the "
+    "shortest move of a quintic, waypoints or a path, a circle's turns per second) is below "
+    "the Nyquist frequency 1 / (2 `period`); the trajectory stays inside the joint limits; a "
+    "samples file covers the run (never extrapolated).",
+    "A trajectory starting with a velocity (a `ramp = 0` sine, a file) is warned about with the "
+    "expected start-up transient when it exceeds 1e-6 rad or m.",
     f"Controller keys become file names (`result_<key>.npz`): they match `{IDENTIFIER}` (a "
     "letter or `_`, then letters, digits, `_` or `-`; at most 64 characters).",
 )
@@ -144,8 +150,9 @@ SCENARIO_SCHEMA = Schema("scenario", (
     Field("payload_com", NUMBERS, "payload position in the last joint's frame", "m",
           default=[0.0, 0.0, 0.0], size=3, lo=-100.0, hi=100.0),
     Field("sensor", TABLE, "updates the robot's sensor (after robot.sensor)", table=SENSOR_SCHEMA),
-    Field("settle", NUMBER, "metrics ignore t < settle; below duration", "s", default=0.0,
-          lo=0.0, hi=1e7),
+    Field("settle", NUMBER, "metrics ignore t < settle; below duration; default: five time "
+          "constants of the slowest K_P, K_D error dynamics of the controllers (at most half the "
+          "run)", "s", lo=0.0, hi=1e7),
     Field("window", NUMBER, "reversal errors within this time of a velocity reversal", "s",
           default=0.1, lo=0.0, lo_open=True, hi=1e7),
     Field("outputs", TABLE, "optional files of `tdcac-arm run` (result*.npz, metrics.json: always)",
@@ -192,6 +199,7 @@ class Scenario:
     window: float = 0.1
     outputs: dict = field(default_factory=dict)
     tuning_target: float = 0.9
+    settle_note: str = ""
     _mbar_auto: np.ndarray | None = None
 
     @property
@@ -275,9 +283,11 @@ def _check_samples(duration: float, opts: SimOptions, settle: float, delay: int)
                           "(the controller would never see the robot move)")
 
 
-def scenario_from_dict(spec: dict, name: str = "scenario") -> Scenario:
+def scenario_from_dict(spec: dict, name: str = "scenario",
+                       base_dir: str | Path | None = None) -> Scenario:
     """Validate a scenario dict (as read from TOML) against :data:`SCENARIO_SCHEMA` and the
-    checks across keys (:data:`SAMPLE_LIMITS`), then build the robot, trajectory and every
+    checks across keys (:data:`SAMPLE_LIMITS`), then build the robot, trajectory (a relative
+    samples ``file`` is found in ``base_dir``, the scenario file's folder) and every
     controller once, so that nothing fails after simulating has started."""
     s = validate(SCENARIO_SCHEMA, spec)
     spec = copy.deepcopy(spec)
@@ -303,22 +313,58 @@ def scenario_from_dict(spec: dict, name: str = "scenario") -> Scenario:
         raise type(exc)(field, exc.value, exc.allowed) from None
     robot = nominal.with_params(payload=get("payload"), payload_com=get("payload_com"))
     tspec = s["trajectory"]
-    traj = (load_trajectory(tspec, robot.n) if isinstance(tspec, str)
-            else trajectory_from_dict(tspec, robot.n))
+    traj = (load_trajectory(tspec, robot.n, robot=robot) if isinstance(tspec, str)
+            else trajectory_from_dict(tspec, robot.n, robot=robot, base_dir=base_dir))
     check_within_limits(traj, robot.lower, robot.upper, robot.joint_names)
     ctls = s["controllers"]
     opts = SimOptions(period=get("period"), substeps=get("substeps"), seed=get("seed"),
                       error_bound=get("error_bound"), friction=get("friction"),
                       velocity_cutoff=get("velocity_cutoff"),
                       acceleration_cutoff=get("acceleration_cutoff"))
-    duration, settle = float(get("duration")), float(get("settle"))
+    duration = float(get("duration"))
+    explicit = s.get("settle")
+    settle = 0.0 if explicit is None else float(explicit)
     _check_samples(duration, opts, settle, robot.encoder.delay)
     check_below_nyquist(traj, opts.period)
+    check_time_range(traj, duration, opts.period)
     sc = Scenario(name, spec, robot, nominal, traj, dict(ctls), duration, opts, settle,
                   float(get("window")), dict(s.get("outputs", {})), float(get("tuning_target")))
-    for key in ctls:  # build every controller once so bad gains fail now, not mid-run
-        sc.controller(key)
+    built = {key: sc.controller(key) for key in ctls}  # bad gains fail now, not mid-run
+    gains = {k: (getattr(c, "kp"), getattr(c, "kd")) for k, c in built.items()
+             if _imposes_error_dynamics(c)}
+    if explicit is None:
+        sc.settle, sc.settle_note = default_settle(list(gains.values()), duration)
+    _warn_startup(traj, gains, robot)
     return sc
+
+
+def _imposes_error_dynamics(ctl: Controller) -> bool:
+    """Whether ``ctl`` imposes e'' + K_D e' + K_P e = 0 (TDE family, computed torque)."""
+    from .controllers.baselines import ComputedTorque
+    from .controllers.tde import TDEController
+
+    return isinstance(ctl, (TDEController, ComputedTorque))
+
+
+def _warn_startup(traj: Trajectory, gains: dict[str, tuple[Any, Any]], robot: Robot) -> None:
+    """A UserWarning with the expected start-up transient when the reference starts moving."""
+    import warnings
+
+    worst: tuple[float, str, int] = (0.0, "", 0)
+    for key, (kp, kd) in gains.items():
+        peak = startup_transient(traj, kp, kd)
+        j = int(np.argmax(peak))
+        if peak[j] > worst[0]:
+            worst = (float(peak[j]), key, j)
+    if worst[0] > TRANSIENT_WARN:
+        size, key, j = worst
+        unit = "mm" if robot.joint_kinds[j] == "prismatic" else "mrad"
+        v0 = float(start_state(traj)[0][j])
+        warnings.warn(f"the reference starts moving (qdot_d(0) = {v0:.4g} on joint "
+                      f"{robot.joint_names[j]}) while the robot starts at rest: expected start-up "
+                      f"transient about {size * 1e3:.3g} {unit} ({key}'s K_P, K_D error dynamics); "
+                      "start the reference at rest (sine, chirp: trajectory.ramp > 0) or keep it "
+                      "out of the metrics with settle", UserWarning, stacklevel=3)
 
 
 def load_scenario(name: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
@@ -336,7 +382,7 @@ def load_scenario(name: str | Path, overrides: dict[str, Any] | None = None) -> 
         validate(SCENARIO_SCHEMA, spec)
     for key, value in (overrides or {}).items():
         apply_override(spec, key, value)
-    return scenario_from_dict(spec, name=path.stem)
+    return scenario_from_dict(spec, name=path.stem, base_dir=path.resolve().parent)
 
 
 def apply_override(spec: dict, dotted: str, value: Any) -> None:

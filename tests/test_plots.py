@@ -265,3 +265,32 @@ def test_plotting_never_switches_the_backend(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["svg", "svg"]
     assert (tmp_path / "controllers_compared.png").is_file() and (tmp_path / "g.png").is_file()
+
+
+def test_tool_path_figure_shows_desired_and_magnified_actual_paths():
+    """ur5_circle: the desired path is forward kinematics of q_ref (on the 0.1 m circle about
+    the home position), the actual one p_d + k (p - p_d) with k in the legend; the comparison
+    figure adds both panels."""
+    from tdcac_arm.task_space import tool_poses
+    from tdcac_arm.viz.tool_path import plot_tool_path, tool_paths
+
+    runs, robot = _runs("ur5_circle", 0.6)
+    frame, paths = tool_paths(runs, robot)
+    home = tool_poses(robot, "tool0", robot.home[None])[0][0]
+    t, d, a = paths["tdc"]
+    np.testing.assert_allclose(np.linalg.norm(d - home, axis=1), 0.1, atol=1e-6)
+    fig = plot_tool_path(runs, robot)
+    ax = fig.axes[0]
+    labels = [line.get_label() for line in ax.get_lines()]
+    worst = max(np.linalg.norm(a - d, axis=1).max() for _, d, a in paths.values())
+    extent = 0.2 * 1e3  # mm: the path's span in its plane (~ one diameter)
+    k = 10 ** np.floor(np.log10(0.1 * np.ptp(ax.get_lines()[0].get_xdata()) / 1e3 / worst))
+    assert labels[0] == "desired" and labels[1] == f"tdc (error x{k:g})" and k >= 10
+    desired, shown = ax.get_lines()[0], ax.get_lines()[1]
+    # shown - desired = k (p - p_d) in the plane: its length is at most k |p - p_d|
+    gap = np.hypot(shown.get_xdata() - desired.get_xdata(), shown.get_ydata() - desired.get_ydata())
+    np.testing.assert_array_less(gap, k * np.linalg.norm(a - d, axis=1) * 1e3 + 1e-9)
+    assert gap.max() > 0.2 * k * np.linalg.norm(a - d, axis=1).max() * 1e3  # part is normal
+    assert np.ptp(desired.get_xdata()) <= extent + 1e-6
+    big = plot_comparison(runs, 0.1, robot=robot)
+    assert len(big.axes) == 4 and "tool0" in big.axes[3].get_ylabel()

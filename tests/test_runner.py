@@ -381,3 +381,30 @@ def test_ctrl_c_during_a_run_keeps_the_old_set(tmp_path):
                     progress=interrupt)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == old
     assert sorted(p.name for p in tmp_path.iterdir()) == [".o.lock", "o", "short.toml"]
+
+
+def test_cli_run_ur5_circle_writes_results_and_the_task_space_block(tmp_path):
+    """`tdcac-arm run ur5_circle --out DIR`: result_<controller>.npz (q and q_ref) and
+    metrics.json with task_space per controller; the text output prints the tool errors."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "circle"
+    proc = subprocess.run([sys.executable, "-m", "tdcac_arm", "run", "ur5_circle", "--out",
+                           str(out), "--no-animation"], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "at the tool (frame tool0" in proc.stdout and "max |e_p|" in proc.stdout
+    assert "settle = 0.5 s (default: 5 time constants" in proc.stdout
+    doc = json.loads((out / "metrics.json").read_text())
+    for name in ("tdc", "tdcac"):
+        ts = doc["controllers"][name]["task_space"]
+        assert set(ts) >= {"frame", "max_position_error_mm", "rms_position_error_mm",
+                           "max_orientation_error_mrad"}
+        r = Result.load(out / f"result_{name}.npz")
+        assert r.q.shape == r.q_ref.shape == (4000, 6)
+        assert r.metadata["trajectory"]["ik"]["max_position_residual_m"] < 1e-9
+    tdc, tdcac = (doc["controllers"][k]["task_space"]["max_position_error_mm"]
+                  for k in ("tdc", "tdcac"))
+    assert tdcac < 0.3 * tdc < 1.0  # measured 0.091 mm and 0.749 mm
+    assert (out / "controllers_compared.png").exists()

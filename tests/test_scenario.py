@@ -3,6 +3,8 @@ from the scenario (gain overrides, M_bar = "auto"), payload on the plant only.""
 
 import copy
 
+import numpy as np
+
 import pytest
 
 from tdcac_arm import ConfigError, UnknownNameError
@@ -140,5 +142,36 @@ def test_defaults_come_from_the_schema():
     assert sc.duration == defaults["duration"] == 10.0
     assert (sc.options.period, sc.options.substeps, sc.options.seed) == (
         defaults["period"], defaults["substeps"], defaults["seed"])
-    assert (sc.settle, sc.window, sc.tuning_target) == (
-        defaults["settle"], defaults["window"], defaults["tuning_target"])
+    assert (sc.window, sc.tuning_target) == (defaults["window"], defaults["tuning_target"])
+    # settle: five time constants of s^2 + 20 s + 100 = (s + 10)^2 (default K_P, K_D): 0.5 s
+    assert defaults["settle"] is None and sc.settle == pytest.approx(0.5, rel=1e-12)
+    assert "5 time constants tau = 0.1 s" in sc.settle_note
+
+
+def test_samples_file_is_found_beside_the_scenario_and_never_extrapolated(tmp_path, monkeypatch):
+    """`file` is relative to the TOML naming it (not the current folder); a run longer than
+    the file (its last sample at duration - period) is refused when the scenario loads."""
+    from tdcac_arm.references.samples import write_csv
+
+    t = np.linspace(0, 0.2, 21)
+    write_csv(tmp_path / "log.csv", t, (0.001 * np.sin(10 * t))[:, None], ["slider"])
+    text = ('robot = "linear_motor"\nduration = {d}\n[trajectory]\ntype = "samples"\n'
+            'file = "log.csv"\n[controllers.tdc]\nmbar = 0.3\n')
+    (tmp_path / "ok.toml").write_text(text.format(d=0.201))
+    monkeypatch.chdir("/")
+    with pytest.warns(UserWarning, match="starts moving"):  # the file starts at 0.01 m/s
+        sc = load_scenario(str(tmp_path / "ok.toml"))
+    r = sc.run("tdc")
+    assert len(r.t) == 201 and r.t[-1] == pytest.approx(0.2)
+    # at the file's times (every 10th sample) the reference is the file, bit for bit or nearly
+    np.testing.assert_allclose(r.q_ref[::10, 0], 0.001 * np.sin(10 * t), rtol=0, atol=1e-15)
+    (tmp_path / "long.toml").write_text(text.format(d=0.3))
+    with pytest.raises(ConfigError, match=r"duration = 0.3 .*at most 0.201 s.*never extrapolated"):
+        load_scenario(str(tmp_path / "long.toml"))  # refused before the start-up check
+
+
+def test_explicit_settle_is_kept_and_the_default_is_stated():
+    sc = scenario_from_dict({**MOTOR, "settle": 0.0})
+    assert sc.settle == 0.0 and sc.settle_note == ""
+    sc = scenario_from_dict({**MOTOR, "duration": 2.0})
+    assert sc.settle == pytest.approx(0.5) and "default" in sc.settle_note

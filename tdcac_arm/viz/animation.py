@@ -222,6 +222,24 @@ def _hex(rgb: Any) -> str:
     return "#" + "".join(f"{int(round(255 * float(c))):02x}" for c in rgb)
 
 
+def _tool_caption(first: Any, scene: Scene) -> str:
+    """For an end-effector reference: which lines are its desired and actual tool path."""
+    meta = getattr(first, "metadata", {}) or {}
+    traj = meta.get("trajectory") if isinstance(meta, dict) else None
+    if not isinstance(traj, dict):
+        return ""
+    frame = traj.get("frame")
+    if not isinstance(frame, str) or not frame:
+        return ""
+    if frame != scene.trace_frame:
+        return (f"end-effector reference of frame {frame} (the lines trace frame "
+                f"{scene.trace_frame})")
+    k = scene.error_magnification
+    actual = (f"coloured line: actual path, error magnified {k:g}×" if k is not None
+              else "the error is not drawn")
+    return f"end-effector reference ({traj.get('type')}): green line: desired tool path; {actual}"
+
+
 def _caption(robot: Any, runs: dict[str, Any], scene: Scene, named: bool) -> tuple[str, str]:
     """The page caption (HTML) and title: robot, controllers, duration, what is shown and
     at which scale."""
@@ -268,6 +286,9 @@ def _caption(robot: Any, runs: dict[str, Any], scene: Scene, named: bool) -> tup
     frame = esc(scene.trace_frame) if scene.trace_frame else None
     if frame and scene.ghost:
         parts.append(f"green line: reference path of frame {frame}")
+    tool = _tool_caption(first, scene)
+    if tool:
+        parts.append(esc(tool))
     if k is not None:
         stops = ",".join(_hex(c) for c in ERROR_COLORMAP)
         bar = ('<span id="tdcac-colorbar" style="display:inline-block;width:110px;height:9px;'

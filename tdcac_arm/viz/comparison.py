@@ -7,7 +7,7 @@ does not import this module.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
@@ -23,16 +23,27 @@ __all__ = ["plot_comparison"]
 
 
 def plot_comparison(results: Mapping[str, Result], settle: float = 0.0,
-                    axes: Sequence[Axes] | None = None) -> Figure:
+                    axes: Sequence[Axes] | None = None, robot: Any = None) -> Figure:
     """Per-joint max |e| (mrad or mm, after ``settle`` s) of several controllers as
     grouped log-scale bars (colour and hatch per controller), and each one's worst-joint
-    |e| over t (s). ``axes``: the two axes to draw into (bars, traces), or None."""
+    |e| over t (s). ``axes``: the two axes to draw into (bars, traces), or None. For an
+    end-effector reference (and ``axes`` None) a third row shows the desired and actual tool
+    paths and the tool position error (:func:`.tool_path.plot_tool_path`; ``robot`` default:
+    the one the results record)."""
+    from .tool_path import plot_tool_path, tool_frame
+
     runs = _runs(results)
     first = next(iter(runs.values()))
     units, joints = joint_units(first), first.joint_names
     idx, note = _pick(runs, len(joints), None)  # bars of at most MAX_PANELS joints
     n, nc = len(idx), len(runs)
-    if axes is None:
+    if axes is None and tool_frame(runs) is not None:  # an end-effector reference: tool path too
+        fig = new_figure((7.5, 9.0))
+        grid = fig.subplot_mosaic([["bars", "bars"], ["traces", "traces"], ["path", "tool"]])
+        ax, ax2 = grid["bars"], grid["traces"]
+        fig.suptitle("controllers compared" + note)
+        plot_tool_path(runs, robot, axes=(grid["path"], grid["tool"]))
+    elif axes is None:
         fig = new_figure((7.5, 6.0))
         ax, ax2 = fig.subplots(2, 1)
         fig.suptitle("controllers compared" + note)

@@ -21,8 +21,8 @@ import threading
 from typing import Any, NoReturn, Sequence
 
 from . import __version__
-from .commands import (MAX_SAMPLES, Terminated, cmd_compare, cmd_list, cmd_paper, cmd_run,
-                       cmd_sweep, cmd_tune, cmd_view)
+from .commands import (MAX_SAMPLES, Terminated, cmd_compare, cmd_identify, cmd_list, cmd_paper,
+                       cmd_run, cmd_sweep, cmd_tune, cmd_view)
 from .console import close_bars
 from .errors import TdcacError
 
@@ -125,6 +125,25 @@ def build_parser() -> argparse.ArgumentParser:
     figure_formats(sp)
     common(sp, out_help="output directory (default: the folder of the first result)")
     sp.set_defaults(func=cmd_view)
+
+    sp = sub.add_parser("identify", help="identify a joint's friction model from measured data")
+    sp.add_argument("files", nargs="+", metavar="FILE", help="CSV or CSV.gz logs to fit")
+    sp.add_argument("--model", required=True, help="coulomb_viscous, stribeck, lugre or auto (the first "
+                    "of lugre, stribeck, coulomb_viscous the data determine)")
+    sp.add_argument("--validate", nargs="+", metavar="FILE", help="logs evaluated, not fitted")
+    sp.add_argument("--fourier", type=int, default=0, help="K Fourier terms in position "
+                    "(a bias the plant does not apply; default 0)")
+    sp.add_argument("--columns", help="column names per role, e.g. time=t,position=q,"
+                    "velocity=qd,torque=tau (with --robot: prefixes, e.g. position=pos_)")
+    sp.add_argument("--robot", help="model-based mode: the files log q_J, dq_J, [ddq_J], tau_J "
+                    "of every joint J; friction = tau - RNEA")
+    sp.add_argument("--joint", help="the joint identified (with --robot; else a label)")
+    sp.add_argument("--stick-velocity", type=float, default=None,
+                    help="|v| below it is stick, rad/s or m/s (default: 3 x the velocity "
+                    "noise per file)")
+    figure_formats(sp)
+    common(sp, out_help="also write DIR/identify.json, friction.toml and the figures")
+    sp.set_defaults(func=cmd_identify)
     return p
 
 

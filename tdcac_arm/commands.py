@@ -1,6 +1,6 @@
 """The subcommand handlers of the `tdcac-arm` command line (tdcac_arm.cli parses the
 arguments and turns errors into exit statuses): `list`, `paper`, `run`, `compare`, `sweep`,
-`tune` and `view`, each ``cmd_<name>(args) -> exit status``, with their private helpers
+`tune`, `view` and `identify`, each ``cmd_<name>(args) -> exit status``, with their private helpers
 (strict JSON, option checks, the output transaction, the live viewer) and the limits that
 `tune` refuses beyond.
 """
@@ -20,7 +20,8 @@ from .console import (Progress, after_settle, files_text, inertia_units, metrics
 from .errors import ConfigError
 
 __all__ = ["MAX_GAMMA", "MAX_SAMPLES", "PERIOD_RANGE", "Terminated", "cmd_compare", "cmd_list",
-           "cmd_paper", "cmd_run", "cmd_sweep", "cmd_tune", "cmd_view"]
+           "cmd_paper", "cmd_run", "cmd_sweep", "cmd_tune", "cmd_view", "cmd_identify",
+           "IDENTIFY_OUTPUTS"]
 
 # absurd values that would take hours or allocate absurdly are refused (tune)
 MAX_SAMPLES = 10_000
@@ -306,4 +307,100 @@ def cmd_view(args: argparse.Namespace) -> int:
               f"{why} written to {out}")
         if skipped:
             print(f"skipped (no sample: diverged at t = 0): {', '.join(skipped)}")
+    return 0
+
+
+IDENTIFY_STEMS = ("friction_velocity", "friction_time")
+IDENTIFY_OUTPUTS = ("identify.json", "friction.toml",
+                    *(f"{stem}.{fmt}" for stem in IDENTIFY_STEMS for fmt in ("png", "svg", "pdf")))
+
+
+def _identify_text(ident: Any, toml: str) -> str:
+    """Parameters with standard errors and units, the RMS per file, the TOML block."""
+    from .friction_models import PARAM_UNITS
+
+    lines = [f"model {ident.model}" + (f", joint {ident.joint}" if ident.joint else "")]
+    width = max(map(len, ident.params))
+    for k, v in ident.params.items():
+        unit = PARAM_UNITS.get(k, "N*m")
+        lines.append(f"  {k:<{width}} = {v:12.6g} +- {ident.stderr[k]:.3g} {unit}")
+    for title, rows in (("fit", ident.fit), ("validation", ident.validation)):
+        for f in rows:
+            lines.append(f"{title}: {f.file}: {f.samples} rows, RMS {f.rms_Nm:.4g} N*m "
+                         f"(sliding rows: {f.samples - f.stick_samples}, RMS "
+                         f"{f.rms_sliding_Nm:.4g}; stick |v| < {f.v_stick:.3g}: "
+                         f"{f.stick_samples})")
+    lines += [f"not determined, so not chosen: {n}" for n in ident.notes]
+    lines.append(f"stick samples left out of the fit: {ident.excluded_stick}"
+                 + (" (lugre fits every sample)" if ident.model == "lugre" else ""))
+    return "\n".join(lines) + "\n\n" + toml
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    """`identify FILE... --model MODEL`: fit a friction model to logged friction; print
+    the parameters with standard errors, the RMS per file and the [friction] TOML block;
+    with ``--out DIR`` also identify.json, friction.toml and the two figures."""
+    from .errors import UnknownNameError
+    from .friction_models import MODELS
+    from .identify import identify
+    from .identify_data import arm_friction, parse_columns, read_arm_log, read_friction_log
+    from .identify_toml import friction_toml
+    from .outdir import check_out
+
+    if args.model not in MODELS and args.model != "auto":
+        raise UnknownNameError("friction model", args.model, [*MODELS, "auto"])
+    formats = _formats(args.formats)
+    columns = parse_columns(args.columns)
+    out = None if args.out is None else check_out(args.out)
+    robot = None
+    if args.robot is not None:
+        from .robot import Robot
+
+        robot = Robot.load(args.robot)
+        if args.joint is None:
+            if robot.n > 1:
+                raise ConfigError("--joint", None, f"name the joint to identify: one of "
+                                  f"{robot.joint_names}")
+            args.joint = robot.joint_names[0]
+        robot.joint_index(args.joint)
+
+    def load(path: str) -> Any:
+        if robot is None:
+            return read_friction_log(path, columns)
+        return arm_friction(read_arm_log(path, robot, columns), robot, args.joint)
+
+    fit_data = [load(f) for f in args.files]
+    val_data = [load(f) for f in args.validate or []]
+    ident = identify(fit_data, args.model, fourier=args.fourier, validate=val_data,
+                     stick_velocity=args.stick_velocity, joint=args.joint)
+    toml = friction_toml(ident, robot)
+    data = dict(ident.to_json(), toml=toml)
+    files: list[str] = []
+    with _out_transaction(args.out, IDENTIFY_OUTPUTS) as stage:
+        if stage is not None:
+            from .io import atomic_write_text, strict_json
+            from .viz.identify_plots import plot_identified_time, plot_identified_velocity
+            from .viz.plots import save_figure
+
+            detail = dict(data, joint=args.joint, excluded_stick_samples=ident.excluded_stick,
+                          fourier_q0=ident.bias.q0, fourier_period=ident.bias.period,
+                          files=[dict(f.__dict__, role=role) for role, rows in
+                                 (("fit", ident.fit), ("validation", ident.validation))
+                                 for f in rows],
+                          units={"torque": "N*m or N", "velocity": "rad/s or m/s",
+                                 "time": "s"})
+            atomic_write_text(stage / "identify.json", strict_json(detail, indent=1) + "\n")
+            atomic_write_text(stage / "friction.toml", toml)
+            files += ["identify.json", "friction.toml"]
+            everything = fit_data + val_data
+            for stem, plot in zip(IDENTIFY_STEMS, (plot_identified_velocity,
+                                                   plot_identified_time)):
+                save_figure(plot(ident, everything), stage / stem, formats=list(formats))
+                files += [f"{stem}.{f}" for f in formats]
+    if args.json:
+        print(_dumps(data))
+    else:
+        print(_identify_text(ident, toml), end="")
+        if out is not None:
+            print(f"outputs in {out}: {', '.join(files)}")
     return 0

@@ -15,7 +15,9 @@ Two kinds of model live here:
   v < 0). At rest ``mu = F_s``. Viscous ``b * v`` is applied implicitly.
 * :class:`LuGre` -- the smooth dynamic alternative with an internal bristle state
   ``z``. It creeps under a constant sub-breakaway load (as the real LuGre model
-  does), which is exactly why it is not the default.
+  does), which is exactly why it is not the default. :meth:`LuGre.simulate` runs the
+  same update along a whole velocity history (identification by output error,
+  tdcac_arm.identify), bit for bit equal to calling :meth:`LuGre.step` per sample.
 
 Units: N (prismatic) or N*m (revolute) for forces, m/s or rad/s for velocities.
 """
@@ -188,16 +190,60 @@ class LuGre:
         """Relax every bristle (z = 0)."""
         self.z = np.zeros_like(self.z)
 
+    def _coefficients(self, v: np.ndarray, dt: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Steady state z_ss, decay exp(-a dt) and "moving" (a > 0) of the bristle ODE at
+        frozen v. They do not depend on z, so :meth:`simulate` computes them for every
+        sample at once (v of shape (T, n), dt of shape (T, 1) or scalar)."""
+        g = self.coulomb + (self.static - self.coulomb) * np.exp(-(v / self.stribeck_velocity) ** 2)
+        a = self.sigma0 * np.abs(v) / g
+        z_ss = np.where(a > 0, v / np.where(a > 0, a, 1.0), 0.0)
+        return z_ss, np.exp(-a * dt), a > 0
+
     def step(self, v: np.ndarray, dt: float) -> np.ndarray:
         """Advance z over dt at velocity v; return the bristle torque sigma0 z + sigma1 dz/dt.
 
         The viscous part sigma2 v is returned separately by the caller (implicit).
         """
-        g = self.coulomb + (self.static - self.coulomb) * np.exp(-(v / self.stribeck_velocity) ** 2)
-        a = self.sigma0 * np.abs(v) / g
-        z_ss = np.where(a > 0, v / np.where(a > 0, a, 1.0), 0.0)
-        decay = np.exp(-a * dt)
-        z_new = np.where(a > 0, z_ss + (self.z - z_ss) * decay, self.z + v * dt)
+        z_ss, decay, moving = self._coefficients(v, dt)
+        z_new = np.where(moving, z_ss + (self.z - z_ss) * decay, self.z + v * dt)
         zdot = (z_new - self.z) / dt
         self.z = z_new
         return self.sigma0 * z_new + self.sigma1 * zdot
+
+    def steady_state(self, v: np.ndarray) -> np.ndarray:
+        """Bristle state of steady sliding at velocity v, sign(v) g(v) / sigma0 (0 at rest)."""
+        return self._coefficients(np.asarray(v, dtype=float), 0.0)[0]
+
+    def simulate(self, v: Any, dt: Any) -> np.ndarray:
+        """Total friction along a velocity history: :meth:`step` at each sample, from the
+        current z (left at the last sample's state), plus sigma2 v.
+
+        Args:
+            v: velocities, shape (T, n) (rad/s or m/s); sample k is advanced over dt[k].
+            dt: step before each sample, shape (T,) or scalar, s (> 0).
+
+        Returns: friction, shape (T, n), N*m or N; row k equals ``step(v[k], dt[k]) +
+        sigma2 v[k]`` bit for bit (the same expressions; the z-independent coefficients are
+        evaluated for all samples at once and the recursion runs on Python floats).
+        """
+        v = np.asarray(v, dtype=float)
+        dt = np.broadcast_to(np.asarray(dt, dtype=float), v.shape[:1])
+        z_ss, decay, moving = self._coefficients(v, dt[:, None])
+        free = v * dt[:, None]
+        z = np.empty_like(v)
+        for j in range(v.shape[1]):  # the recursion of step, one joint at a time
+            zj = float(self.z[j])
+            col = z[:, j]
+            for k, (zs, d, m, f) in enumerate(zip(z_ss[:, j].tolist(), decay[:, j].tolist(),
+                                                   moving[:, j].tolist(), free[:, j].tolist())):
+                zj = zs + (zj - zs) * d if m else zj + f
+                col[k] = zj
+        z_prev = np.vstack([self.z[None, :], z[:-1]])
+        self.z = z[-1].copy() if len(z) else self.z
+        return self.sigma0 * z + self.sigma1 * ((z - z_prev) / dt[:, None]) + self.sigma2 * v
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """Per-joint parameters as lists (sigma0 N*m/rad or N/m; sigma1, sigma2 N*m*s/rad or
+        N*s/m; coulomb, static N*m or N; stribeck_velocity rad/s or m/s)."""
+        return {k: getattr(self, k).tolist() for k in (
+            "sigma0", "sigma1", "sigma2", "coulomb", "static", "stribeck_velocity")}

@@ -1,0 +1,48 @@
+"""Identification on measured friction nobody here produced (../shared/data/friction: a
+Franka Panda joint 2 at three speeds, a FAIRINO arm's joints 1-3 at slow speed): on every
+file the RMS over every row of the ``auto`` fit (LuGre, or Stribeck / Coulomb-viscous
+where the data do not determine LuGre's parameters) is at most the best RMS of the publishing
+authors' classical models (CV, Dahl, Stribeck, LuGre; their README) on that file.
+
+Kept fast: each file is fitted on a decimated copy (every k-th row, at most ~2000 rows)
+and evaluated on every row of the full file, as the README computes its RMS. The full
+fits, the out-of-sample table and the figures: studies/identify_real.py and
+docs/identification.md."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tdcac_arm.identify import identify
+from tdcac_arm.identify_data import read_friction_log
+from tdcac_arm.identify_toml import replay
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "friction"
+# the README's table: CV, Dahl, Stribeck, LuGre (None: diverged), N*m
+PUBLISHED = {
+    "franka_case3_slow.csv.gz": (0.250, 0.233, 0.246, 0.280),
+    "franka_case3_middle.csv.gz": (0.386, 0.383, 0.381, 0.375),
+    "franka_case3_high.csv.gz": (0.403, 0.404, 0.428, None),
+    "fairino_S_slow.csv.gz": (1.970, 47.3, 1.920, 11.26),
+    "fairino_zhixian_slow.csv.gz": (1.959, 11.87, 1.920, 5.49),
+    "fairino_yuanhu_slow.csv.gz": (5.660, 8.62, 5.714, 8.78),
+    "fairino_luoxuan_slow.csv.gz": (6.059, 14.4, 6.059, 14.01),
+}
+
+pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"no measured data in {DATA}")
+
+
+@pytest.mark.parametrize("name", sorted(PUBLISHED))
+def test_fit_beats_the_published_best_on_every_file(name):
+    d = read_friction_log(DATA / name)
+    assert len(d.t) > 10_000
+    k = int(np.ceil(len(d.t) / 2000))
+    r = identify(d.every(k), "auto")
+    rms = float(np.sqrt(np.mean((r.predict(d) - d.tau) ** 2)))
+    best = min(x for x in PUBLISHED[name] if x is not None)
+    assert rms <= best, (name, rms, best)
+    # replay: the written block, reloaded and driven along the logged velocity by what the
+    # plant applies (LuGre.step / Friction.kinetic) plus the stated bias, gives that RMS
+    _, replayed = replay(r, d)
+    assert float(np.sqrt(np.mean((replayed - d.tau) ** 2))) == pytest.approx(rms, rel=1e-12)

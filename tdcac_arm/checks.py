@@ -1,7 +1,9 @@
 """Input checks shared by Robot, Plant, BatchPlant and simulate, so each says the same thing.
 
-* :func:`check_physical`: a Pinocchio model is physically possible (limits, home, link
-  masses and inertias, a positive definite mass matrix). :class:`tdcac_arm.robot.Robot`
+* :func:`check_physical`: a Pinocchio model is an arm the framework can run (every joint
+  revolute, continuous or prismatic) and physically possible (limits, home, link masses and
+  inertias, a positive definite mass matrix). :func:`coordinate_limits`: its limits with one
+  entry per joint coordinate. :class:`tdcac_arm.robot.Robot`
   calls it whenever one is built, so a negative mass, an impossible inertia, crossed limits
   or a joint that moves no inertia is a ConfigError naming the link or joint before anything
   runs, instead of an indefinite mass matrix (a "stable" run with M < 0) or a singular one
@@ -26,7 +28,7 @@ from .errors import ConfigError, DivergenceError, ShapeError
 if TYPE_CHECKING:  # robot.py imports this module
     from .robot import Robot
 
-__all__ = ["check_physical", "joint_array", "whole_periods", "check_reference_block",
+__all__ = ["check_physical", "check_joints", "coordinate_limits", "joint_array", "whole_periods", "check_reference_block",
            "check_inside_limits", "left_limits", "limits_reason"]
 
 # Inertia checks allow this much relative slack: URDF values are printed with 4-6 digits, and
@@ -35,26 +37,69 @@ _INERTIA_RTOL = 1e-4
 _PIVOT_RTOL = 1e-10  # mass-matrix pivot below this fraction of its diagonal: singular
 
 
+# Pinocchio joint types (shortname less "JointModel") the framework runs: one coordinate each;
+# RUB* (URDF "continuous") keep (cos, sin) in Pinocchio's configuration (nq = 2, nv = 1).
+_SUPPORTED = {"RX", "RY", "RZ", "RevoluteUnaligned", "PX", "PY", "PZ", "PrismaticUnaligned",
+              "RUBX", "RUBY", "RUBZ", "RevoluteUnboundedUnaligned"}
+_CONTINUOUS = {"RUBX", "RUBY", "RUBZ", "RevoluteUnboundedUnaligned"}
+
+
+def check_joints(model: pin.Model) -> None:
+    """ConfigError naming the first joint that is not revolute, continuous or prismatic
+    (fixed joints are no joints in Pinocchio: they merge their link into the parent's)."""
+    from .robot import joint_kind  # robot.py imports this module
+
+    for j in range(1, model.njoints):
+        if model.joints[j].shortname().removeprefix("JointModel") not in _SUPPORTED:
+            kind = joint_kind(model, j)
+            where = ("a floating root (a free joint on the world)" if model.parents[j] == 0
+                     and kind == "free" else f"a {kind} joint inside the chain")
+            raise ConfigError(f"joint {model.names[j]}", kind,
+                              f"only revolute, continuous, prismatic and fixed joints are "
+                              f"supported; this is {where}, which a fixed-base arm with one "
+                              "coordinate per joint cannot represent (lock it with "
+                              "locked_joints, or fix it in the file)")
+
+
+def coordinate_limits(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) position limits per joint coordinate (model.nv entries, rad or m):
+    Pinocchio's limits, and -inf/+inf for a continuous joint (whose configuration limits
+    bound its cos and sin). Copies of the model's arrays."""
+    lower, upper = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
+    if model.nq == model.nv:
+        return lower, upper
+    lo, hi = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
+    for j in range(1, model.njoints):
+        if model.joints[j].shortname().removeprefix("JointModel") in _CONTINUOUS:
+            continue
+        iq, iv, k = model.idx_qs[j], model.idx_vs[j], model.nvs[j]
+        if model.nqs[j] == k:
+            lo[iv:iv + k], hi[iv:iv + k] = lower[iq:iq + k], upper[iq:iq + k]
+    return lo, hi
+
+
 def check_physical(model: pin.Model, home: np.ndarray) -> None:
-    """ConfigError (naming the joint or link) unless ``model`` and ``home`` are physically
-    possible: limits ``lower <= upper`` (NaN refused, +-inf allowed), ``home`` finite and
-    within them (rad or m); every link's mass (kg) finite and >= 0 and its rotational inertia
-    about its centre of mass (kg*m^2) positive semi-definite with principal moments each <=
-    the sum of the other two; and the joint-space inertia M(q) (armature included) positive
-    definite at ``home`` and at one generic configuration.
+    """ConfigError (naming the joint or link) unless ``model`` and ``home`` are an arm the
+    framework runs and physically possible: every joint revolute, continuous or prismatic
+    (:func:`check_joints`); limits ``lower <= upper`` (NaN refused, +-inf allowed), ``home``
+    (joint coordinates, one per joint: rad or m) finite and within them; every link's mass
+    (kg) finite and >= 0 and its rotational inertia about its centre of mass (kg*m^2)
+    positive semi-definite with principal moments each <= the sum of the other two; and the
+    joint-space inertia M(q) (armature included) positive definite at ``home`` and at one
+    generic configuration.
 
     A massless link is fine (a tool frame, a merged fixed joint) as long as every joint still
     moves some inertia: a joint whose moving subtree has none makes M singular and is named.
     """
+    check_joints(model)
     names = list(model.names)
     home = np.asarray(home, float)
-    if home.shape != (model.nq,):
-        raise ShapeError("home", home.tolist(), f"expected {model.nq} values, rad or m")
-    lower, upper = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+    if home.shape != (model.nv,):
+        raise ShapeError("home", home.tolist(), f"expected {model.nv} values (one per joint), "
+                         "rad or m")
+    lower, upper = coordinate_limits(model)
     for j in range(1, model.njoints):
-        if model.nqs[j] != 1:  # continuous and multi-DOF joints: no scalar limits to check
-            continue
-        i = model.idx_qs[j]
+        i = model.idx_vs[j]
         lo, hi = float(lower[i]), float(upper[i])
         if np.isnan([lo, hi]).any() or lo > hi:
             raise ConfigError(f"joint {names[j]} limits", [lo, hi],
@@ -62,15 +107,18 @@ def check_physical(model: pin.Model, home: np.ndarray) -> None:
         if not np.isfinite(home[i]) or not lo <= home[i] <= hi:
             raise ConfigError(f"home on joint {names[j]}", float(home[i]),
                               f"a finite value inside the joint limits [{lo:.6g}, {hi:.6g}]")
-    if not np.isfinite(home).all():
-        raise ConfigError("home", home.tolist(), "finite values, rad or m")
     for link, joint, params, slack in _link_inertias(model):
         _check_inertia(f"link {link} (joint {joint})", params, slack)
-    _check_mass_matrix(model, home, "home")
-    if model.nq == model.nv:
-        frac = (0.5 + 0.6180339887 * np.arange(1, model.nq + 1)) % 1.0  # no special angles
-        lo, hi = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
-        _check_mass_matrix(model, lo + frac * (hi - lo), "a generic configuration")
+    _check_mass_matrix(model, _configuration(model, home), "home")
+    frac = (0.5 + 0.6180339887 * np.arange(1, model.nv + 1)) % 1.0  # no special angles
+    lo, hi = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
+    _check_mass_matrix(model, _configuration(model, lo + frac * (hi - lo)),
+                       "a generic configuration")
+
+
+def _configuration(model: pin.Model, q: np.ndarray) -> np.ndarray:
+    """Pinocchio configuration of joint coordinates ``q`` (:meth:`Robot.configuration`)."""
+    return q if model.nq == model.nv else pin.integrate(model, pin.neutral(model), q)
 
 
 def _link_inertias(model: pin.Model) -> list[tuple[str, str, np.ndarray, np.ndarray]]:

@@ -3,10 +3,13 @@
 Owns the :class:`Robot` value, the one conversion from parameter tables (robot TOML,
 scenario overrides, keyword arguments) to Friction / Actuator / Encoder objects
 (:meth:`Robot.with_params`), payloads, and the joint kinds (:func:`joint_kind`).
-Finding and reading robot files and models is :mod:`tdcac_arm.robot_loading`'s job.
+Finding robot files is :mod:`tdcac_arm.robot_loading`'s job, parsing them into models
+:mod:`tdcac_arm.robot_models`'s.
 
-Only fixed-base arms whose joints each have one degree of freedom and one configuration
-coordinate (revolute, prismatic) are supported; a joint angle is then simply ``q[i]``.
+Fixed-base arms whose joints are revolute, continuous or prismatic (fixed joints merge
+their links) are supported. The framework keeps one coordinate per joint: ``q`` has
+``robot.n = model.nv`` entries, a continuous joint's being its multi-turn angle;
+:meth:`Robot.configuration` maps ``q`` to Pinocchio's configuration (identity when nq == nv).
 """
 
 from __future__ import annotations
@@ -23,9 +26,10 @@ from ._params import per_joint, positive_float
 from .actuators import Actuator
 from .errors import ConfigError, UnknownNameError
 from .friction import Friction
-from .checks import check_physical, joint_array
-from .robot_loading import (LoadedModel, VisualSource, load_example_robot_data, load_urdf,
-                            read_robot_file, resolve_robot)
+from .checks import check_physical, coordinate_limits, joint_array
+from .robot_loading import read_robot_file, resolve_robot
+from .robot_models import (LoadedModel, VisualSource, load_example_robot_data, load_mjcf,
+                           load_urdf)
 from .sensors import Encoder
 
 __all__ = ["Robot", "joint_kind", "JOINT_KINDS"]
@@ -65,8 +69,10 @@ class Robot:
         friction: exact dry/viscous friction per joint.
         actuator: drive per joint (command -> torque).
         encoder: position sensor per joint.
-        home: default initial configuration, rad or m.
-        source: where it came from (for metadata).
+        home: default initial joint positions, shape (n,), rad or m (a continuous joint's
+            angle; Pinocchio's configuration is ``configuration(home)``).
+        source: where it came from (for metadata); ``source["notes"]`` says what the loader
+            changed (a floating root fixed, mimic joints locked).
     """
 
     name: str
@@ -93,10 +99,10 @@ class Robot:
     # ------------------------------------------------------------------ loading
     @classmethod
     def load(cls, name: str | Path, **overrides: Any) -> "Robot":
-        """Load a bundled robot, an example-robot-data robot, a URDF or a robot TOML.
+        """Load a bundled robot, an example-robot-data robot, a URDF, an MJCF or a robot TOML.
 
-        ``name`` is tried in that order: ``robots/<name>.toml``, an
-        example-robot-data name, then a path to a ``.urdf`` or ``.toml`` file.
+        ``name`` is tried in that order: ``robots/<name>.toml``, an example-robot-data
+        name, then a path to a ``.urdf``, MJCF ``.xml`` or ``.toml`` file.
         Keyword overrides are those of :meth:`with_params` (another is a ConfigError).
         """
         allowed = _with_params_keywords()
@@ -108,6 +114,8 @@ class Robot:
             robot = cls.from_toml(src.where)
         elif src.kind == "example_robot_data":
             robot = cls.from_example_robot_data(str(src.where))
+        elif src.kind == "mjcf":
+            robot = cls.from_mjcf(src.where)
         else:
             robot = cls.from_urdf(src.where)
         return robot.with_params(**overrides) if overrides else robot
@@ -117,8 +125,9 @@ class Robot:
                   name: str | None = None, locked_joints: Sequence[str] = (),
                   friction: Friction | dict | None = None, armature: Any = None,
                   actuator: Actuator | dict | None = None, encoder: Encoder | dict | None = None,
-                  home: Any = None) -> "Robot":
-        """Load any fixed-base URDF arm.
+                  home: Any = None, floating_base: bool = False) -> "Robot":
+        """Load any fixed-base URDF arm (a floating root is fixed to the world, mimic joints
+        are locked at home: see :mod:`tdcac_arm.robot_models`).
 
         Args:
             path: URDF file.
@@ -127,10 +136,13 @@ class Robot:
             friction: :class:`Friction` or a dict of its ``create`` arguments (N*m or N).
             armature: reflected rotor inertia per joint, kg*m^2 (kg for prismatic).
             actuator, encoder: objects or dicts as in the robot TOML.
-            home: initial configuration of the full model, rad or m (default: neutral, clipped
-                into the joint limits).
+            home: initial joint positions of the full model, one per joint, rad or m
+                (default: neutral, clipped into the joint limits).
+            floating_base: True (keep a floating root floating) is refused: floating bases
+                are out of scope.
         """
-        loaded = _default_home(load_urdf(path, package_dirs, locked_joints, home), home)
+        loaded = _default_home(load_urdf(path, package_dirs, locked_joints, home, floating_base),
+                               home)
         return cls._from_loaded(name or Path(path).stem, loaded, friction=friction,
                                 armature=armature, actuator=actuator, encoder=encoder)
 
@@ -140,11 +152,27 @@ class Robot:
 
         Keyword arguments are those of :meth:`from_urdf` except ``package_dirs``.
         """
+        return cls._from_file(load_example_robot_data, erd_name, erd_name, kwargs)
+
+    @classmethod
+    def from_mjcf(cls, path: str | Path, **kwargs: Any) -> "Robot":
+        """Load a MuJoCo MJCF arm (:mod:`tdcac_arm.mjcf`).
+
+        Joint ``frictionloss`` and ``damping`` are the default Coulomb (N*m or N) and viscous
+        (N*m*s/rad or N*s/m) friction, a ``friction`` dict updates them; ``armature``
+        (kg*m^2 or kg) and ``range`` (limits) are the model's. Keyword arguments are those of
+        :meth:`from_urdf` except ``package_dirs``.
+        """
+        return cls._from_file(load_mjcf, path, Path(path).stem, kwargs)
+
+    @classmethod
+    def _from_file(cls, loader: Any, where: Any, name: str, kwargs: dict) -> "Robot":
+        """``loader(where, locked_joints, home, floating_base)`` -> Robot (from_urdf's keywords)."""
         opts = dict(kwargs)
         home = opts.pop("home", None)
-        loaded = _default_home(load_example_robot_data(erd_name, opts.pop("locked_joints", ()),
-                                                       home), home)
-        return cls._from_loaded(opts.pop("name", None) or erd_name, loaded, **opts)
+        loaded = _default_home(loader(where, opts.pop("locked_joints", ()), home,
+                                      opts.pop("floating_base", False)), home)
+        return cls._from_loaded(opts.pop("name", None) or name, loaded, **opts)
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "Robot":
@@ -152,6 +180,8 @@ class Robot:
         f = read_robot_file(path)
         if f.model.kind == "urdf":
             robot = cls.from_urdf(f.model.where, f.package_dirs, **f.options)
+        elif f.model.kind == "mjcf":
+            robot = cls.from_mjcf(f.model.where, **f.options)
         else:
             robot = cls.from_example_robot_data(str(f.model.where), **f.options)
         return replace(robot, source={**robot.source, "robot_file": str(f.path.resolve())})
@@ -159,20 +189,18 @@ class Robot:
     @classmethod
     def _from_loaded(cls, name: str, loaded: LoadedModel, *, friction: Any = None,
                      armature: Any = None, actuator: Any = None, encoder: Any = None) -> "Robot":
-        """Check the joints, then apply the parameters to the defaults through with_params."""
+        """Apply the parameters to the defaults through with_params (the joints are checked
+        by :func:`~tdcac_arm.checks.check_physical` when the Robot is built)."""
         model = loaded.model
-        bad = [model.names[j] for j in range(1, model.njoints)
-               if model.nqs[j] != 1 or model.nvs[j] != 1]
-        if bad:
-            raise ConfigError("joints", bad, "only 1-DOF revolute or prismatic joints are supported "
-                              "(no floating base, continuous, spherical or planar joints)")
         n = model.nv
         if n == 0:
             raise ConfigError("joints", [], "the model has no movable joint")
         if armature is not None:  # before the base Robot: a rotor may be all a joint moves
             model.armature = per_joint("armature", armature, n, min_value=0.0).copy()
-        # defaults: no friction, torque drive at the URDF effort limits, ideal sensor
-        base = cls(name, model, Friction.none(n), Actuator.torque(n, _effort_limit(model)),
+        # defaults: the file's friction (MJCF) or none, torque drive at the file's effort
+        # limits, ideal sensor
+        fr = Friction.none(n) if loaded.friction is None else Friction.create(n, **loaded.friction)
+        base = cls(name, model, fr, Actuator.torque(n, _effort_limit(model)),
                    Encoder.create(n), loaded.home, loaded.source, loaded.visual)
         return base.with_params(friction=friction, actuator=actuator, encoder=encoder)
 
@@ -189,7 +217,8 @@ class Robot:
 
     @property
     def joint_kinds(self) -> tuple[str, ...]:
-        """Kind of each joint in :attr:`joint_names` order: "revolute" (rad) or "prismatic" (m).
+        """Kind of each joint in :attr:`joint_names` order: "revolute" (rad), "continuous"
+        (rad, unbounded multi-turn angle) or "prismatic" (m).
 
         See :func:`joint_kind` for the other kinds a Pinocchio model can hold.
         """
@@ -197,13 +226,13 @@ class Robot:
 
     @property
     def lower(self) -> np.ndarray:
-        """Lower position limits, rad or m."""
-        return np.array(self.model.lowerPositionLimit)
+        """Lower position limits per joint, rad or m (-inf for a continuous joint)."""
+        return coordinate_limits(self.model)[0]
 
     @property
     def upper(self) -> np.ndarray:
-        """Upper position limits, rad or m."""
-        return np.array(self.model.upperPositionLimit)
+        """Upper position limits per joint, rad or m (+inf for a continuous joint)."""
+        return coordinate_limits(self.model)[1]
 
     @property
     def velocity_limit(self) -> np.ndarray:
@@ -267,10 +296,11 @@ class Robot:
     def mass_matrix(self, q: np.ndarray, data: Any = None) -> np.ndarray:
         """Joint-space inertia M(q) including armature (symmetric), kg*m^2 (kg for prismatic).
 
-        ``q`` is in rad or m; ``data`` is an optional reusable ``model.createData()``.
+        ``q`` (n,) is in rad or m; ``data`` is an optional reusable ``model.createData()``.
         """
         data = data or self.model.createData()
-        M = pin.crba(self.model, data, joint_array("q", q, (self.model.nq,), "rad or m"))
+        q = joint_array("q", q, (self.n,), "rad or m")
+        M = pin.crba(self.model, data, self.configuration(q))
         return np.triu(M) + np.triu(M, 1).T
 
     # -------------------------------------------------------------- variations
@@ -344,9 +374,8 @@ def _default_home(loaded: LoadedModel, home: Any) -> LoadedModel:
     joint limits: a neutral 0 can lie outside them (the Panda's elbow)."""
     if home is not None:
         return loaded
-    m = loaded.model
-    clipped = np.clip(loaded.home, m.lowerPositionLimit, m.upperPositionLimit)
-    if m.nq == m.nv and not np.array_equal(clipped, loaded.home):
+    clipped = np.clip(loaded.home, *coordinate_limits(loaded.model))
+    if not np.array_equal(clipped, loaded.home):
         clipped.setflags(write=False)
         return replace(loaded, home=clipped)
     return loaded

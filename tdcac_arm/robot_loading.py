@@ -1,40 +1,30 @@
-"""Finding and reading robot descriptions: names, robot TOML files, URDF and example-robot-data.
+"""Finding robot descriptions: names, what a name resolves to, and the robot TOML files.
 
-Owns everything between a robot name (or file) and a Pinocchio model: which names exist,
-what a name resolves to, the robot TOML schema, URDF parsing, example-robot-data loading,
-locking joints (model reduction) and the lazily built visual geometry. Turning parameter
-tables into Friction / Actuator / Encoder objects is :meth:`tdcac_arm.robot.Robot.with_params`'s
-job; a :class:`RobotFile` only carries the tables. The robot TOML schema
-(:data:`ROBOT_FILE_SCHEMA`) and the friction, sensor and actuator tables it shares with
-scenario files live here.
+Owns which names exist (and which of them load, for listings), what a name resolves to,
+and the robot TOML schema (:data:`ROBOT_FILE_SCHEMA`) with the friction, sensor and actuator
+tables it shares with scenario files. Parsing a URDF, MJCF or example-robot-data model is
+:mod:`tdcac_arm.robot_models`'s job; turning parameter tables into Friction / Actuator /
+Encoder objects is :meth:`tdcac_arm.robot.Robot.with_params`'s: a :class:`RobotFile` only
+carries the tables.
 """
 
 from __future__ import annotations
 
-import contextlib
-import functools
-import math
-import os
-import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator, Literal, Sequence
-from xml.etree import ElementTree
-
-import numpy as np
-import pinocchio as pin
+from typing import Any, Literal
 
 from ._data import bundled_names, data_dir
-from .errors import ConfigError, FormatError, UnknownNameError, shorten
+from .errors import ConfigError, FormatError, UnknownNameError
 from .io import load_toml
-from .schema import (INTEGER, JOINTS, NUMBERS, STRING, STRINGS, TABLE, Field, Schema,
+from .mjcf import MJCF_SUFFIXES
+from .schema import (BOOLEAN, INTEGER, JOINTS, NUMBERS, STRING, STRINGS, TABLE, Field, Schema,
                      check_field, file_integers, validate)
 
-__all__ = ["bundled_robot_names", "example_robot_data_names", "RobotSource", "resolve_robot",
-           "RobotFile", "read_robot_file", "VisualSource", "LoadedModel", "load_urdf",
-           "load_example_robot_data", "ROBOT_FILE_SCHEMA", "FRICTION_SCHEMA", "SENSOR_SCHEMA",
-           "ACTUATOR_SCHEMA", "MAX_SENSOR_DELAY"]
+__all__ = ["bundled_robot_names", "example_robot_data_names", "listed_robot_names",
+           "RobotSource", "resolve_robot", "RobotFile", "read_robot_file", "ROBOT_FILE_SCHEMA",
+           "FRICTION_SCHEMA", "SENSOR_SCHEMA", "ACTUATOR_SCHEMA", "MAX_SENSOR_DELAY",
+           "MODEL_KEYS"]
 
 # A delay line holds `delay` readings: beyond 1e5 samples (100 s at 1 kHz) it is no sensor,
 # and 1e10 would allocate 80 GB before the first sample.
@@ -88,14 +78,21 @@ _FILE_FRICTION = Schema("friction", FRICTION_SCHEMA.fields + (
     Field("source", STRING, "where the numbers come from (documentation only)",
           allow_empty=True),))
 _LOCKED = Field("locked_joints", STRINGS, "joints frozen at home (model reduction)", default=[])
-_HOME = Field("home", NUMBERS, "initial configuration of the full model (before locking); "
-              "default: neutral", "rad or m")
+_HOME = Field("home", NUMBERS, "initial joint positions of the full model (before locking; one "
+              "per joint, a continuous joint's angle; none for a floating root, which is "
+              "fixed); default: neutral, clipped into the limits", "rad or m")
+MODEL_KEYS = ("urdf", "mjcf", "example_robot_data")  # a robot file names exactly one
 ROBOT_FILE_SCHEMA = Schema("robot", (
     Field("name", STRING, "display name; default: the file name"),
     Field("description", STRING, "free text, not used", allow_empty=True),
     Field("source", STRING, "where the model comes from (documentation only)", allow_empty=True),
     Field("urdf", STRING, "URDF path, relative to this file"),
+    Field("mjcf", STRING, "MuJoCo MJCF path, relative to this file (instead of urdf): joint "
+          "frictionloss, damping and armature are the default friction and armature"),
     Field("example_robot_data", STRING, "example-robot-data robot name (instead of urdf)"),
+    Field("floating_base", BOOLEAN, "keep a floating root (a free-flyer on the world) "
+          "floating: refused, floating bases are out of scope; false fixes it to the world",
+          default=False),
     Field("package_dirs", STRINGS, "mesh folders for package:// URIs, relative to this file; "
           "default: the URDF's folder"),
     _LOCKED,
@@ -125,16 +122,35 @@ def bundled_robot_names() -> list[str]:
     return bundled_names("robots")
 
 
+def listed_robot_names() -> dict[str, list[str]]:
+    """The robots to offer a user: ``{"bundled": [...], "example_robot_data": [...]}``.
+
+    The example-robot-data names are those that load as arms here (fixed-base arms and arms
+    on a floating root, which is fixed), less the bundled names (a bundled name resolves to
+    its robot file first). Which load is the static table that ``studies/conformance.py``
+    writes into :mod:`tdcac_arm._conformance` (listing stays instant: loading all 72 takes a
+    minute); a name the installed example-robot-data has and the table does not know (a newer
+    release) is listed too, untested.
+    """
+    from ._conformance import LOADS, OUT_OF_SCOPE
+
+    bundled = bundled_robot_names()
+    erd = [n for n in example_robot_data_names()
+           if n not in bundled and (n in LOADS or n not in OUT_OF_SCOPE)]
+    return {"bundled": bundled, "example_robot_data": erd}
+
+
 @dataclass(frozen=True)
 class RobotSource:
     """What a robot name (or a robot file's model entry) stands for.
 
     Attributes:
-        kind: ``"robot_file"`` (a robot TOML), ``"example_robot_data"`` or ``"urdf"``.
+        kind: ``"robot_file"`` (a robot TOML), ``"example_robot_data"``, ``"urdf"`` or
+            ``"mjcf"``.
         where: the file path, or the example-robot-data name.
     """
 
-    kind: Literal["robot_file", "example_robot_data", "urdf"]
+    kind: Literal["robot_file", "example_robot_data", "urdf", "mjcf"]
     where: Path | str
 
 
@@ -142,7 +158,8 @@ def resolve_robot(name: str | Path) -> RobotSource:
     """Resolve ``name`` to a bundled robot file, an example-robot-data name or a file.
 
     Tried in that order: ``robots/<name>.toml``, an example-robot-data name, then a path to
-    a ``.urdf`` or ``.toml`` file (any other existing path is read as a URDF).
+    a ``.urdf``, ``.toml`` or MJCF ``.xml``/``.mjcf`` file (any other existing path is read
+    as a URDF).
     Raises FormatError for a missing file and UnknownNameError for anything else.
     """
     s = str(name)
@@ -155,12 +172,15 @@ def resolve_robot(name: str | Path) -> RobotSource:
     if s in erd:
         return RobotSource("example_robot_data", s)
     p = Path(s)
-    if s.endswith((".urdf", ".toml")) or p.exists():
+    if s.endswith((".urdf", ".toml") + MJCF_SUFFIXES) or p.exists():
         if not p.exists():
             raise FormatError(f"robot file {s!r} does not exist")
-        return RobotSource("robot_file" if p.suffix == ".toml" else "urdf", p)
+        return RobotSource("robot_file" if p.suffix == ".toml" else "mjcf"
+                           if p.suffix.lower() in MJCF_SUFFIXES else "urdf", p)
+    listed = listed_robot_names()  # did-you-mean over every name, the listing over arms
     raise UnknownNameError("robot", s, bundled + erd,
-                           groups={"bundled": bundled, "example-robot-data": erd})
+                           groups={"bundled": bundled,
+                                   "example-robot-data": listed["example_robot_data"]})
 
 
 # -------------------------------------------------------------------------- robot TOML
@@ -170,11 +190,12 @@ class RobotFile:
 
     Attributes:
         path: the file.
-        model: where the model comes from: a ``"urdf"`` path (resolved against the file's
-            folder) or an ``"example_robot_data"`` name.
+        model: where the model comes from: a ``"urdf"`` or ``"mjcf"`` path (resolved
+            against the file's folder) or an ``"example_robot_data"`` name.
         package_dirs: mesh folders, resolved against the file's folder.
-        options: keyword arguments of ``Robot.from_urdf`` / ``Robot.from_example_robot_data``
-            (name, locked_joints, home, and the armature/friction/actuator/encoder tables).
+        options: keyword arguments of ``Robot.from_urdf`` / ``from_mjcf`` /
+            ``from_example_robot_data`` (name, locked_joints, home, floating_base, and the
+            armature/friction/actuator/encoder tables).
     """
 
     path: Path
@@ -192,12 +213,20 @@ def read_robot_file(path: str | Path) -> RobotFile:
         spec = validate(ROBOT_FILE_SCHEMA, raw, f"{p.name}: ")
     fr = dict(spec.get("friction", {}))
     fr.pop("source", None)
-    if ("urdf" in spec) == ("example_robot_data" in spec):
-        raise ConfigError(f"{p.name}: source", sorted(set(spec) & {"urdf", "example_robot_data"}),
-                          "give exactly one of 'urdf' (a path) or 'example_robot_data' (a name)")
+    given = sorted(set(spec) & set(MODEL_KEYS))
+    if len(given) != 1:
+        raise ConfigError(f"{p.name}: source", given, "give exactly one of 'urdf' or 'mjcf' (a "
+                          "path) or 'example_robot_data' (a name)")
     options = dict(name=spec.get("name", p.stem), locked_joints=spec.get("locked_joints", ()),
                    friction=fr, armature=spec.get("armature"), actuator=spec.get("actuator"),
-                   encoder=spec.get("sensor"), home=spec.get("home"))
+                   encoder=spec.get("sensor"), home=spec.get("home"),
+                   floating_base=spec.get("floating_base", False))
+    if "package_dirs" in spec and "urdf" not in spec:
+        raise ConfigError(f"{p.name}: package_dirs", spec["package_dirs"],
+                          "only with 'urdf' (MJCF files name their mesh folder themselves, "
+                          "example-robot-data finds its own)")
+    if "mjcf" in spec:
+        return RobotFile(p, RobotSource("mjcf", p.parent / spec["mjcf"]), (), options)
     if "urdf" in spec:
         dirs = tuple(p.parent / d for d in spec.get("package_dirs", []))
         for i, d in enumerate(dirs):
@@ -209,202 +238,3 @@ def read_robot_file(path: str | Path) -> RobotFile:
     return RobotFile(p, RobotSource("example_robot_data", spec["example_robot_data"]), (), options)
 
 
-# ------------------------------------------------------------------------------ models
-@dataclass(frozen=True)
-class VisualSource:
-    """The visual geometry of a loaded model, built on request (meshes load on first use).
-
-    Attributes:
-        build: makes the visual GeometryModel of ``full_model``.
-        full_model: the model as loaded, before any joint was locked.
-        locked_joints: joints of ``full_model`` frozen at ``q_ref`` in the reduced model.
-        q_ref: full-model configuration the locked joints are frozen at, rad or m.
-    """
-
-    build: Callable[[pin.Model], pin.GeometryModel]
-    full_model: pin.Model
-    locked_joints: tuple[str, ...]
-    q_ref: np.ndarray
-
-    def geometry(self) -> pin.GeometryModel:
-        """Visual geometry matching the reduced model (joint placements in m)."""
-        geom = self.build(self.full_model)
-        if self.locked_joints:
-            ids = [list(self.full_model.names).index(j) for j in self.locked_joints]
-            _, geom = pin.buildReducedModel(self.full_model, geom, ids, self.q_ref)
-        return geom
-
-
-@dataclass(frozen=True)
-class LoadedModel:
-    """A model ready for a Robot: joints locked, home configuration, visuals, provenance.
-
-    Attributes:
-        model: the (reduced) model; a copy the caller may change.
-        home: configuration of ``model``, rad or m (read-only).
-        visual: how to build its visual geometry.
-        source: where it came from (``{"urdf": path}`` or ``{"example_robot_data": name}``).
-    """
-
-    model: pin.Model
-    home: np.ndarray
-    visual: VisualSource
-    source: dict
-
-
-def load_urdf(path: str | Path, package_dirs: Sequence[str | Path] = (),
-              locked_joints: Sequence[str] = (), home: Any = None) -> LoadedModel:
-    """Parse a URDF and lock ``locked_joints`` at ``home`` (full model, rad or m).
-
-    ``package_dirs`` (default: the URDF's folder) are searched for ``package://`` meshes.
-    """
-    if str(path) == "":
-        raise FormatError("URDF file path is empty: give a .urdf file")
-    p = Path(path)
-    if p.is_dir():
-        raise FormatError(f"URDF file {str(p)!r} is a directory: give a .urdf file")
-    if not p.is_file():
-        raise FormatError(f"URDF file {str(p)!r} does not exist")
-    _check_urdf_tree(p, locked_joints)
-    with _capture_stderr() as captured:
-        try:
-            model = pin.buildModelFromUrdf(str(p))
-        except Exception as exc:  # pinocchio raises ValueError/RuntimeError with C++ text
-            error: Exception | None = exc
-        else:
-            error = None
-    parser = _parser_message(captured)
-    if error is not None:
-        raise FormatError(f"URDF file {str(p)!r} could not be parsed: "
-                          f"{parser or shorten(str(error))}") from None
-    if parser:  # urdfdom reports some errors (a mass "abc") and goes on without the element
-        raise FormatError(f"URDF file {str(p)!r} is invalid: {parser}")
-    dirs = [str(d) for d in package_dirs] or [str(p.parent)]
-
-    def visual(m: pin.Model) -> pin.GeometryModel:
-        return pin.buildGeomFromUrdf(m, str(p), pin.GeometryType.VISUAL, package_dirs=dirs)
-
-    return _lock_joints(model, visual, locked_joints, home, {"urdf": str(p.resolve())})
-
-
-@contextlib.contextmanager
-def _capture_stderr() -> Iterator[list[str]]:
-    """Redirect file descriptor 2 (where urdfdom, C++, prints) to a temporary file; the
-    list yielded holds its text after the block."""
-    out: list[str] = []
-    try:
-        sys.stderr.flush()
-    except (AttributeError, ValueError, OSError):  # pragma: no cover
-        pass
-    with tempfile.TemporaryFile() as tmp:
-        try:
-            saved = os.dup(2)
-        except OSError:  # pragma: no cover - no fd 2 at all
-            yield out
-            return
-        try:
-            os.dup2(tmp.fileno(), 2)
-            yield out
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            tmp.seek(0)
-            out.append(tmp.read(1 << 20).decode("utf-8", "replace"))
-
-
-def _parser_message(captured: list[str]) -> str:
-    """The first error line urdfdom printed, trimmed ("" if it printed no error)."""
-    for line in "".join(captured).splitlines():
-        text = line.strip()
-        if text.lower().startswith("error:"):
-            return shorten(" ".join(text[len("error:"):].split()))
-    return ""
-
-
-def _check_urdf_tree(p: Path, locked_joints: Sequence[str]) -> None:
-    """What urdfdom/pinocchio accept silently or report confusingly: a kinematic loop, an
-    axis of zero length, a mimic joint (pinocchio would treat it as an independent joint)."""
-    try:
-        root = ElementTree.parse(p).getroot()
-    except (ElementTree.ParseError, OSError, ValueError):
-        return  # the URDF parser reports it, with its own words
-    parents: dict[str, str] = {}
-    for joint in root.iter("joint"):
-        name = joint.get("name", "?")
-        child = joint.find("child")
-        link = child.get("link") if child is not None else None
-        if link is not None:
-            if link in parents:
-                raise FormatError(f"URDF file {str(p)!r} is not a tree: link {link!r} has two "
-                                  f"parent joints ({parents[link]!r} and {name!r}); a "
-                                  "kinematic loop cannot be modelled")
-            parents[link] = name
-        axis = joint.find("axis")
-        if axis is not None and joint.get("type") in ("revolute", "continuous", "prismatic"):
-            try:
-                xyz = [float(x) for x in (axis.get("xyz") or "1 0 0").split()]
-            except ValueError:
-                xyz = []  # the URDF parser reports it
-            if len(xyz) == 3 and all(math.isfinite(x) for x in xyz) and not any(xyz):
-                raise ConfigError(f"joint {name!r} axis", axis.get("xyz"),
-                                  "a direction of non-zero length, e.g. \"0 0 1\"")
-        mimic = joint.find("mimic")
-        if mimic is not None and name not in locked_joints:
-            raise ConfigError(f"joint {name!r}", "mimic",
-                              f"mimic joints (following {mimic.get('joint')!r}) "
-                              "are not supported; lock it (locked_joints = "
-                              f"[{name!r}]) or remove the <mimic> element")
-
-
-def load_example_robot_data(name: str, locked_joints: Sequence[str] = (),
-                            home: Any = None) -> LoadedModel:
-    """Load an example-robot-data robot and lock ``locked_joints`` at ``home`` (rad or m)."""
-    names = example_robot_data_names()
-    if name not in names:
-        raise UnknownNameError("example-robot-data robot", name, names)
-    wrapper = _erd_load(name)
-    vis = wrapper.visual_model
-    return _lock_joints(wrapper.model, lambda m: vis, locked_joints, home,
-                        {"example_robot_data": name})
-
-
-@functools.lru_cache(maxsize=16)
-def _erd_load(name: str) -> Any:
-    """example_robot_data.load, once per process (it parses the URDF and loads every mesh;
-    _lock_joints copies the model, and geometry models are only read)."""
-    import example_robot_data as erd
-
-    return erd.load(name)
-
-
-def _lock_joints(model: pin.Model, visual: Callable[[pin.Model], pin.GeometryModel],
-                 locked_joints: Sequence[str], home: Any, source: dict) -> LoadedModel:
-    if home is not None:  # also reached from the Python API (Robot.from_urdf(home=...))
-        check_field(_HOME, home, "home")
-    check_field(_LOCKED, list(locked_joints) if isinstance(locked_joints, tuple) else locked_joints,
-                "locked_joints")
-    q_ref = pin.neutral(model) if home is None else np.asarray(home, float)
-    if q_ref.shape != (model.nq,):
-        raise ConfigError("home", home, f"expected {model.nq} values (full model, before locking)")
-    if locked_joints:
-        names = list(model.names)
-        ids = []
-        for jn in locked_joints:
-            if jn not in names or jn == "universe":
-                raise UnknownNameError("joint", jn, names[1:])
-            if names.index(jn) in ids:
-                raise ConfigError("locked_joints", list(locked_joints),
-                                  f"each joint at most once; {jn!r} is given twice")
-            ids.append(names.index(jn))
-        if len(ids) >= model.njoints - 1:
-            raise ConfigError("locked_joints", list(locked_joints), "at least one joint must "
-                              f"stay unlocked (the model has {model.njoints - 1})")
-        reduced = pin.buildReducedModel(model, ids, q_ref)
-        q_home = np.concatenate([q_ref[model.idx_qs[j]:model.idx_qs[j] + model.nqs[j]]
-                                 for j in range(1, model.njoints) if j not in ids])
-    else:
-        reduced = model.copy()
-        q_home = q_ref.copy()
-    q_home.setflags(write=False)
-    return LoadedModel(reduced, q_home, VisualSource(visual, model, tuple(locked_joints), q_ref),
-                       source)

@@ -19,8 +19,10 @@ from ._params import per_joint, positive_float, positive_int
 from .errors import ConfigError
 from .robot import Robot
 
-__all__ = ["HsiaMargin", "hsia_margin", "eq20_bound", "suggest_mbar", "compensator_response",
-           "sample_configurations", "command_inertia"]
+__all__ = ["HsiaMargin", "hsia_margin", "eq20_bound", "suggest_mbar", "suggest_armature",
+           "compensator_response", "sample_configurations", "command_inertia"]
+
+_C_GRID = np.geomspace(1e-3, 1e2, 51)  # M_bar = c * D: the scales suggest_mbar brackets on
 
 
 @dataclass(frozen=True)
@@ -115,7 +117,7 @@ def suggest_mbar(robot: Robot, target: float = 0.9, diagonal: Any = None, sample
     else:
         D = per_joint("diagonal", diagonal, robot.n, min_value=0.0, strict=True)
     margin = lambda c: hsia_margin(robot, c * D, samples, seed).norm  # noqa: E731
-    grid = np.geomspace(1e-3, 1e2, 51)
+    grid = _C_GRID
     values = np.array([margin(c) for c in grid])
     ok = np.flatnonzero(values <= target)
     if ok.size == 0:
@@ -124,7 +126,8 @@ def suggest_mbar(robot: Robot, target: float = 0.9, diagonal: Any = None, sample
         fix = (f"raise the target to {reachable:g} or more (tdcac-arm tune --target "
                f"{reachable:g}; in a scenario with mbar = \"auto\" the key tuning_target = "
                f"{reachable:g}) or add armature" if reachable < 1 else
-               "no target below 1 is reachable: add armature (robot file, kg*m^2 or kg)")
+               "no target below 1 is reachable: add armature (robot file, kg*m^2 or kg)"
+               + _armature_hint(robot, target, samples, seed))
         raise ConfigError("target", target, f"Hsia margin {target:g} unreachable for robot "
                           f"{robot.name}: the best margin on M_bar = c * "
                           f"{np.round(D, 4).tolist()} is {best:.3f} (c = "
@@ -135,6 +138,60 @@ def suggest_mbar(robot: Robot, target: float = 0.9, diagonal: Any = None, sample
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if margin(mid) <= target else (lo, mid)
     return lo * D, hsia_margin(robot, lo * D, samples, seed)
+
+
+def suggest_armature(robot: Robot, target: float = 0.9, samples: int = 200,
+                     seed: int = 0) -> np.ndarray:
+    """The armature per joint (kg*m^2 or kg; the robot's own included) with which
+    :func:`suggest_mbar` reaches the Hsia margin ``target``: the robot's armature plus the
+    smallest ``s * w``, ``w`` each joint's largest M_ii over the sampled workspace (so every
+    joint gets the same armature relative to its own inertia). The robot's armature if it
+    already suffices; ConfigError if even ``s = 1000`` does not.
+
+    Reflected rotor inertia is what real geared joints have and URDFs leave out; it makes
+    M(q) diagonal-dominant, which is what Hsia's condition needs (a bigger s always helps:
+    as s grows, M_u^-1 M_bar tends to a diagonal matrix a scalar c can bring near I).
+    """
+    if not 0 < target < 1:
+        raise ConfigError("target", target, "must be in (0, 1)")
+    n = robot.n
+    data = robot.model.createData()
+    qs = sample_configurations(robot, samples, seed)
+    M = np.array([robot.mass_matrix(q, data) for q in qs])
+    diag = np.arange(n)
+    w = M[:, diag, diag].max(axis=0)
+    gain = robot.actuator.gain[:, None]
+    eye = np.eye(n)
+
+    order = _C_GRID[np.argsort(np.abs(np.log(_C_GRID)))]  # c near 1 first: usually the best
+
+    def reaches(s: float) -> bool:  # some M_bar = c * D of suggest_mbar's grid meets target
+        Mu = (M + s * np.diag(w)) / gain
+        D = Mu[:, diag, diag].min(axis=0)
+        return any(float(np.linalg.norm(eye - np.linalg.solve(Mu, np.broadcast_to(
+            np.diag(c * D), Mu.shape)), 2, axis=(1, 2)).max()) <= target for c in order)
+
+    if reaches(0.0):
+        return robot.armature
+    lo, hi = math.log(1e-3), math.log(1e3)
+    if not reaches(math.exp(hi)):
+        raise ConfigError("target", target, f"Hsia margin {target:g} unreachable for robot "
+                          f"{robot.name} even with armature 1000 times its joint inertias")
+    for _ in range(14):  # bisection in log s: 0.1 % of s, enough for a suggestion
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if reaches(math.exp(mid)) else (mid, hi)
+    hi = math.exp(hi)
+    return robot.armature + hi * w
+
+
+def _armature_hint(robot: Robot, target: float, samples: int, seed: int) -> str:
+    """``"; e.g. armature = [...] reaches it"`` for suggest_mbar's unreachable message."""
+    try:
+        arm = suggest_armature(robot, target, samples, seed)
+    except ConfigError:
+        return ""
+    shown = [float(f"{a:.3g}") for a in arm]
+    return f"; armature = {shown} reaches {target:g} (tuning.suggest_armature)"
 
 
 def compensator_response(gamma: float, omega: np.ndarray) -> np.ndarray:

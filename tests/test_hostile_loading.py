@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
 import pytest
 
 from tdcac_arm.errors import ConfigError, FormatError, UnknownNameError
@@ -125,14 +126,22 @@ def test_kinematic_loop_is_not_a_tree(tmp_path):
         Robot.load(_write(tmp_path, "loop.urdf", urdf))
 
 
-def test_mimic_joint_is_refused_unless_locked(tmp_path):
+def test_mimic_joint_is_locked_with_a_note(tmp_path):
+    """A mimic joint is never an independent joint: it is locked at its home value, with a
+    warning and a note saying so; locking it explicitly gives the same model, silently."""
     urdf = _robot(_link("l1"), _joint("j1", "base", "l1"), _link("l2"),
                   _joint("j2", "l1", "l2", '<mimic joint="j1" multiplier="2"/>'))
     _write(tmp_path, "m.urdf", urdf)
-    with pytest.raises(ConfigError, match="joint 'j2'.*mimic.*locked_joints"):
-        Robot.load(tmp_path / "m.urdf")
+    with pytest.warns(UserWarning, match="j2: mimic joint locked"):
+        auto = Robot.load(tmp_path / "m.urdf")
+    assert auto.joint_names == ["j1"]
+    assert any("j2 mimics j1: locked at its home value 0" in n for n in auto.source["notes"])
+    assert auto.describe()["source"]["notes"] == auto.source["notes"]
     r = Robot.load(_write(tmp_path, "m.toml", 'urdf = "m.urdf"\nlocked_joints = ["j2"]\n'))
-    assert r.joint_names == ["j1"]
+    assert r.joint_names == ["j1"] and "notes" not in r.source
+    np.testing.assert_array_equal(r.mass_matrix([0.3]), auto.mass_matrix([0.3]))
+    with pytest.raises(ConfigError, match="at least one joint must stay unlocked.*1 of them mimic"):
+        Robot.from_urdf(tmp_path / "m.urdf", locked_joints=["j1"])
 
 
 def test_effort_zero_is_unlimited(tmp_path):

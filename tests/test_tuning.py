@@ -97,3 +97,27 @@ def test_tuning_margin_predicts_divergence(bare_ur5):
         results[scale] = (m.stable, r.diverged is None)
     assert results[1.0] == (True, True)
     assert results[1.5] == (False, False)
+
+
+def test_suggest_armature_is_the_smallest_that_reaches_the_target():
+    """so101 (no armature in its file): no Hsia target below 1 is reachable; the suggestion
+    reaches 0.9, and 0.9 times it (the same fraction of each joint's inertia, 0.9 of the
+    scale) does not; an arm that already reaches the target keeps its own armature."""
+    import warnings
+
+    from tdcac_arm import Robot
+    from tdcac_arm.tuning import suggest_armature
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        arm = Robot.from_example_robot_data("so101")
+    with pytest.raises(ConfigError, match=r"no target below 1 is reachable: add armature.*"
+                                          r"armature = \[.*\] reaches 0.9"):
+        suggest_mbar(arm, samples=40)
+    a = suggest_armature(arm, samples=40)
+    assert (a > 0).all()
+    assert suggest_mbar(arm.with_params(armature=a), samples=40)[1].norm <= 0.9
+    with pytest.raises(ConfigError):
+        suggest_mbar(arm.with_params(armature=0.9 * a), samples=40)
+    ur5 = Robot.load("ur5")
+    np.testing.assert_array_equal(suggest_armature(ur5, samples=40), ur5.armature)

@@ -83,7 +83,7 @@ class ComputedTorque(Controller):
     def update(self, obs: Observation) -> np.ndarray:
         """The drive command realising the model's torque for qddot_d + K_D edot + K_P e."""
         a_ref = obs.qddot_d + self.kd * (obs.qdot_d - obs.qdot) + self.kp * (obs.q_d - obs.q)
-        tau = pin.rnea(self._model, self._data, obs.q, obs.qdot, a_ref)
+        tau = pin.rnea(self._model, self._data, self.robot.configuration(obs.q), obs.qdot, a_ref)
         if self.friction_compensation:
             tau = tau + self.robot.friction.kinetic(obs.qdot_d)
         act = self.robot.actuator

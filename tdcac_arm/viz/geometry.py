@@ -140,6 +140,7 @@ class _Part:
         parts fixed to the base, which never differ from the robot's."""
         from pinocchio.visualize import MeshcatVisualizer
 
+        self.robot = robot
         self.model = robot.model
         self.geom = geom
         self.data = self.model.createData()
@@ -170,8 +171,8 @@ class _Part:
                     vis[node].set_object(obj, _ghost_material(rgb, opacity))
 
     def placements(self, q: np.ndarray) -> list[np.ndarray]:
-        """World 4x4 placement (m) of each drawn geometry at joint positions ``q``."""
-        pin.forwardKinematics(self.model, self.data, q)
+        """World 4x4 placement (m) of each drawn geometry at joint positions ``q`` (n,)."""
+        pin.forwardKinematics(self.model, self.data, self.robot.configuration(q))
         pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata)
         return [self.gdata.oMg[i].homogeneous for i in self.index]
 

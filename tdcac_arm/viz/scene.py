@@ -103,7 +103,7 @@ def _trace(vis: Any, robot: Any, qs: np.ndarray, node: str,
     fid = model.nframes - 1
     pts = np.empty((len(qs), 3))
     for k, q in enumerate(qs):
-        pin.framesForwardKinematics(model, data, q)
+        pin.framesForwardKinematics(model, data, robot.configuration(q))
         pts[k] = data.oMf[fid].translation
     rgb = None if colors is None else np.asarray(colors, np.float32).reshape(len(qs), 3)
     if len(pts) < 2:

@@ -1,9 +1,10 @@
 """Compiled inner-loop kernels of the plant (numba when available, plain Python otherwise).
 
 Owns the per-step arithmetic of :class:`tdcac_arm.plant.Plant` and
-:class:`tdcac_arm.batch.BatchPlant` (friction bounds, fast path, friction LCP, state
-update) and the layout of the packed arrays they share with it (the ``PARAM_*`` and
-``WORK_*`` rows below). Written with explicit loops so numba can compile them to machine
+:class:`tdcac_arm.batch.BatchPlant` (friction bounds, fast path, friction and hard-stop LCP,
+state update, continuous joints' configuration) and the layout of the packed arrays they
+share with it (the ``PARAM_*`` and ``WORK_*`` rows below); batch.py loops these per-run
+kernels over its runs. Written with explicit loops so numba can compile them to machine
 code; there is one implementation: without numba the same functions run as ordinary,
 slower Python.
 """
@@ -15,7 +16,7 @@ import numpy as np
 from ._jit import CACHE_NUMBA_DEFAULT, _compiled, cache_location
 
 __all__ = ["CACHE_NUMBA_DEFAULT", "cache_location", "box_lcp", "step_begin", "step_end_fast",
-           "step_end_lcp", "step_free", "batch_begin", "batch_end", "batch_lcp"]
+           "step_end_lcp", "step_free", "joint_configuration"]
 
 # Packed per-joint arrays: two 2-D arrays instead of fifteen 1-D ones, because numba's
 # dispatch cost grows with the argument count. Their rows are named here; numba reads
@@ -30,6 +31,8 @@ __all__ = ["CACHE_NUMBA_DEFAULT", "cache_location", "box_lcp", "step_begin", "st
 #   PARAM_STATIC        static (breakaway) bound F_s at rest                 N*m
 #   PARAM_STRIBECK_V    Stribeck velocity v_s; 0 means no Stribeck curve     rad/s
 #   PARAM_STRIBECK_EXP  Stribeck exponent delta                              1
+#   PARAM_LOWER         lower hard stop (-inf: none)                         rad
+#   PARAM_UPPER         upper hard stop (+inf: none)                         rad
 #
 # work, (N_WORK_ROWS, n) per Plant or (N_WORK_ROWS, B, n) per BatchPlant, float64, the
 # kernels' state between calls (all N*m except WORK_SUM_V):
@@ -38,21 +41,36 @@ __all__ = ["CACHE_NUMBA_DEFAULT", "cache_location", "box_lcp", "step_begin", "st
 #   WORK_LAM_GUESS      sliding guess lam_g: the bound opposing v (0 at rest)
 #   WORK_TAU_E          tau - D v, the drive torque after implicit damping
 #   WORK_TAU_TRY        tau_e - lam_g, the torque given to the next ABA call
+#   WORK_STOP_KIND      step_end_lcp's scratch: each joint's STOP_* (below) in this step
+#   WORK_STOP_SHIFT     step_end_lcp's scratch: its stop's velocity bound, rad/s
 #   WORK_FRICTION       friction torque over the last step (dry + viscous, positive
 #                       when opposing positive motion)
+#   WORK_STOP           hard-stop torque over the last step (impulse / dt, same sign
+#                       convention: an upper stop's is >= 0, a lower stop's <= 0)
 #   WORK_SUM_FRICTION   sum of WORK_FRICTION over the steps of one hold
 #   WORK_SUM_V          sum of the end-of-step velocities over one hold, rad/s
-# The friction row and its two sums come last, so ``work[WORK_FRICTION:]`` clears all three
-# and ``work[WORK_SUM_FRICTION:]`` the sums.
+#   WORK_SUM_STOP       sum of WORK_STOP over the steps of one hold
+# The stop scratch, the friction and stop rows and their sums come last, so
+# ``work[WORK_STOP_KIND:]`` clears all of them and ``work[WORK_SUM_FRICTION:]`` the sums.
 #
 # stick_state, (n,) or (B, n), int8: the LCP's active set per joint, kept as the next
-# LCP's warm start: 0 sticking (v+ = 0, lo <= lam <= hi), +1 friction at hi, -1 at lo.
+# LCP's warm start: 0 sticking (v+ = 0, lo <= lam <= hi; at a stop: resting on it),
+# +1 friction at hi, -1 at lo.
 (PARAM_DAMPING, PARAM_VISCOUS, PARAM_COULOMB, PARAM_COULOMB_NEG, PARAM_STATIC,
- PARAM_STRIBECK_V, PARAM_STRIBECK_EXP) = range(7)
-N_PARAM_ROWS = 7
-(WORK_LO, WORK_HI, WORK_LAM_GUESS, WORK_TAU_E, WORK_TAU_TRY, WORK_FRICTION,
- WORK_SUM_FRICTION, WORK_SUM_V) = range(8)
-N_WORK_ROWS = 8
+ PARAM_STRIBECK_V, PARAM_STRIBECK_EXP, PARAM_LOWER, PARAM_UPPER) = range(9)
+N_PARAM_ROWS = 9
+(WORK_LO, WORK_HI, WORK_LAM_GUESS, WORK_TAU_E, WORK_TAU_TRY, WORK_STOP_KIND, WORK_STOP_SHIFT,
+ WORK_FRICTION, WORK_STOP, WORK_SUM_FRICTION, WORK_SUM_V, WORK_SUM_STOP) = range(12)
+N_WORK_ROWS = 12
+
+# Hard stops in the LCP (step_end_lcp): the role of each joint's stop in this step.
+# AT_*: the joint starts at its stop (q on the limit), so its velocity may not point into it:
+# v+ >= 0 at the lower stop, the total torque (friction + stop) in (-inf, hi]. TO_*: the
+# joint would pass its stop within the step, so v+ >= (lower - q) / dt, with kinetic
+# friction towards it: the total torque in (-inf, lo]. Mirrored for the upper stop.
+STOP_NONE, STOP_AT_LOWER, STOP_TO_LOWER, STOP_AT_UPPER, STOP_TO_UPPER = range(5)
+
+STOPPED = 2  # added to step_end_lcp's result when a stop was in play in the step
 
 BLOCK_PIVOT_ROUNDS = 8  # box_lcp: block pivoting (fast, may cycle), then Murty's rule
 LCP_MAX_ROUNDS = 200    # pivot rounds the plant allows per LCP before giving up
@@ -67,7 +85,8 @@ def box_lcp(minv: np.ndarray, dt: float, b: np.ndarray, lo: np.ndarray, hi: np.n
     Per index: ``stick_state 0`` stick (w = 0, lam inside the box), ``+1`` lam = hi
     and w >= 0, ``-1`` lam = lo and w <= 0; ``lo == hi`` indices are fixed.
     ``stick_state`` is the warm start on entry and the active set on exit; ``lam``
-    and ``w`` are outputs (w exactly 0 where sticking). Block principal pivoting for
+    and ``w`` are outputs (w exactly 0 where sticking). One side of a box may be infinite
+    (a hard stop) if the warm start does not put the index on it. Block principal pivoting for
     BLOCK_PIVOT_ROUNDS rounds, then Murty's least-index rule (finite for SPD W).
 
     In the plant: minv in 1/(kg*m^2), dt in s, b = free velocity and w = v+ in rad/s,
@@ -85,7 +104,11 @@ def box_lcp(minv: np.ndarray, dt: float, b: np.ndarray, lo: np.ndarray, hi: np.n
     big_l = 0.0
     big_b = 0.0
     for i in range(n):
-        big_l = max(big_l, abs(hi[i]), abs(lo[i]))
+        h, l_ = abs(hi[i]), abs(lo[i])
+        if h < np.inf and l_ < np.inf:
+            big_l = max(big_l, h, l_)
+        else:  # a hard stop's infinite side sets no scale
+            big_l = max(big_l, h if h < np.inf else 0.0, l_ if l_ < np.inf else 0.0)
         big_b = max(big_b, abs(b[i]))
         if hi[i] <= lo[i]:
             stick_state[i] = 1
@@ -225,11 +248,16 @@ def step_end_fast(q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float,
     On success updates q, v in place (``v += dt a``, ``q += dt v``), the friction
     torque ``lam_g + viscous * v``, the period sums and the active set, then prepares
     the next step under the same ``tau`` (step_begin); returns 1 if every joint is
-    moving then, else 0. On failure changes nothing and returns -1.
+    moving then, else 0. On failure (a sign change, or a joint that would pass a hard
+    stop) changes nothing and returns -1.
     """
     n = v.shape[0]
     for i in range(n):
-        if work[WORK_HI, i] > work[WORK_LO, i] and not v[i] * (v[i] + dt * a[i]) > 0.0:
+        vn = v[i] + dt * a[i]
+        if work[WORK_HI, i] > work[WORK_LO, i] and not v[i] * vn > 0.0:
+            return -1
+        qn = q[i] + dt * vn
+        if qn < joint_params[PARAM_LOWER, i] or qn > joint_params[PARAM_UPPER, i]:
             return -1
     for i in range(n):
         vn = v[i] + dt * a[i]
@@ -239,6 +267,7 @@ def step_end_fast(q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float,
         work[WORK_FRICTION, i] = f
         work[WORK_SUM_FRICTION, i] += f
         work[WORK_SUM_V, i] += vn
+        work[WORK_STOP, i] = 0.0
         stick_state[i] = 1 if vn > 0.0 else -1
     return 1 if step_begin(tau, v, joint_params, work, varying) else 0
 
@@ -247,7 +276,7 @@ def step_end_fast(q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float,
 def step_end_lcp(q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, minv: np.ndarray,
                  joint_params: np.ndarray, work: np.ndarray, stick_state: np.ndarray,
                  max_iter: int, tau: np.ndarray, varying: bool) -> int:
-    """Solve the friction LCP from the trial acceleration ``a`` = ABA(tau_e - lam_g).
+    """Solve the friction and hard-stop LCP from the trial acceleration ``a`` = ABA(tau_e - lam_g).
 
     ``a`` in rad/s^2, ``dt`` in s, ``minv`` = (M + dt D)^-1 (upper triangle, 1/(kg*m^2)).
     The free velocity is recovered without another ABA call:
@@ -255,14 +284,22 @@ def step_end_lcp(q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, minv: n
     stick-slip law within the step:
 
     A. box = bounds at the start velocity (kinetic while moving, F_s at rest);
-    B. a moving joint whose velocity would change sign reaches rest inside the
-       step, so it may stick: its box becomes the static one [-F_s, F_s];
+       a joint on its stop gets its stop box (see STOP_AT_*), the static one if its
+       velocity points into the stop (it arrived there: at rest);
+    B. a moving joint whose velocity would change sign (or, on its stop, drop to 0)
+       reaches rest inside the step, so it may stick: its box becomes [-F_s, F_s];
     C. a joint that left rest (at the start or in B) slides with the kinetic
-       bound at 0+ (F_c for a plain static/Coulomb law, F_s on a Stribeck curve).
+       bound at 0+ (F_c for a plain static/Coulomb law, F_s on a Stribeck curve);
+    D. a joint that would pass a stop within the step gets the constraint
+       ``v+ >= (lower - q) / dt`` (STOP_TO_*; mirrored for upper), re-solved until none
+       passes; one that then moves away from its stop without reaching it is
+       released once (its friction would act the other way).
 
-    Each stage re-solves only if some box changed. Updates q, v, friction, sums and
-    stick_state in place, then prepares the next step (step_begin); returns 1 if every
-    joint is moving then, else 0; -1 if the LCP did not converge (q and v untouched).
+    Each stage re-solves only if some box changed. Updates q (a joint that reaches its
+    stop lands exactly on it), v, friction, stop torque, sums and stick_state in place,
+    then prepares the next step (step_begin); returns 1 if every joint is moving then,
+    else 0, plus STOPPED if a stop was in play (its torque may be non-zero); -1 if the LCP
+    did not converge (q and v untouched).
     """
     n = v.shape[0]
     vf = np.empty(n)
@@ -277,19 +314,37 @@ def step_end_lcp(q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, minv: n
     blo = work[WORK_LO].copy()
     bhi = work[WORK_HI].copy()
     rest = np.empty(n, np.bool_)
-    if box_lcp(minv, dt, vf, blo, bhi, stick_state, lam, vn, max_iter) < 0:
+    # the STOP_* of each joint and its velocity bound are the work rows WORK_STOP_KIND and
+    # WORK_STOP_SHIFT: STOP_NONE and 0 on entry, restored on exit (no per-step cost without
+    # a stop in reach)
+    stops = False
+    for i in range(n):
+        rest[i] = v[i] == 0.0
+        at_lower = q[i] <= joint_params[PARAM_LOWER, i]
+        if at_lower or q[i] >= joint_params[PARAM_UPPER, i]:
+            work[WORK_STOP_KIND, i] = STOP_AT_LOWER if at_lower else STOP_AT_UPPER
+            stops = True
+            if v[i] <= 0.0 if at_lower else v[i] >= 0.0:  # arrived (or resting): at rest
+                rest[i] = True
+                fs = joint_params[PARAM_STATIC, i]
+                bhi[i] = fs
+                blo[i] = -fs
+    if (_stop_lcp(minv, dt, vf, blo, bhi, work, stick_state, lam, vn, max_iter) if stops
+            else box_lcp(minv, dt, vf, blo, bhi, stick_state, lam, vn, max_iter)) < 0:
         return -1
     changed = False  # stage B
     for i in range(n):
-        rest[i] = v[i] == 0.0
-        if not rest[i] and v[i] * vn[i] < 0.0:
+        if not rest[i] and (v[i] * vn[i] < 0.0
+                            or (vn[i] == 0.0 and work[WORK_STOP_KIND, i] != STOP_NONE)):
             rest[i] = True
             fs = joint_params[PARAM_STATIC, i]
             if bhi[i] < fs or -blo[i] < fs:
                 bhi[i] = fs
                 blo[i] = -fs
                 changed = True
-    if changed and box_lcp(minv, dt, vf, blo, bhi, stick_state, lam, vn, max_iter) < 0:
+    if changed and (_stop_lcp(minv, dt, vf, blo, bhi, work, stick_state, lam, vn, max_iter)
+                    if stops else box_lcp(minv, dt, vf, blo, bhi, stick_state, lam, vn,
+                                          max_iter)) < 0:
         return -1
     changed = False  # stage C (plain static/Coulomb joints only: no Stribeck velocity)
     for i in range(n):
@@ -299,16 +354,129 @@ def step_end_lcp(q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float, minv: n
                 bhi[i] = fc
                 blo[i] = -fcn
                 changed = True
-    if changed and box_lcp(minv, dt, vf, blo, bhi, stick_state, lam, vn, max_iter) < 0:
+    if changed and (_stop_lcp(minv, dt, vf, blo, bhi, work, stick_state, lam, vn, max_iter)
+                    if stops else box_lcp(minv, dt, vf, blo, bhi, stick_state, lam, vn,
+                                          max_iter)) < 0:
+        return -1
+    if not stops:  # stage D only if some joint would pass a stop
+        for i in range(n):
+            qn = q[i] + dt * vn[i]
+            if qn < joint_params[PARAM_LOWER, i] or qn > joint_params[PARAM_UPPER, i]:
+                stops = True
+                break
+    if not stops:  # the plain friction step
+        for i in range(n):
+            v[i] = vn[i]
+            q[i] += dt * vn[i]
+            f = lam[i] + joint_params[PARAM_VISCOUS, i] * vn[i]
+            work[WORK_FRICTION, i] = f
+            work[WORK_SUM_FRICTION, i] += f
+            work[WORK_SUM_V, i] += vn[i]
+            work[WORK_STOP, i] = 0.0
+        return 1 if step_begin(tau, v, joint_params, work, varying) else 0
+    if _stage_d(q, vn, dt, minv, vf, blo, bhi, joint_params, work, stick_state, lam, rest,
+                max_iter) < 0:
         return -1
     for i in range(n):
+        k = work[WORK_STOP_KIND, i]
+        lower, upper = joint_params[PARAM_LOWER, i], joint_params[PARAM_UPPER, i]
         v[i] = vn[i]
-        q[i] += dt * vn[i]
-        f = lam[i] + joint_params[PARAM_VISCOUS, i] * vn[i]
+        st = 0.0
+        if k == STOP_AT_LOWER:  # resting on it: the stop carries what pushes into it
+            st = min(lam[i], 0.0)
+        elif k == STOP_AT_UPPER:
+            st = max(lam[i], 0.0)
+        elif k == STOP_TO_LOWER:  # sliding into it: kinetic friction, the stop the rest
+            st = lam[i] - blo[i]
+        elif k == STOP_TO_UPPER:
+            st = lam[i] - bhi[i]
+        if k == STOP_NONE:
+            q[i] += dt * vn[i]
+        elif stick_state[i] == 0 and k == STOP_TO_LOWER:
+            q[i] = lower  # reached it: exactly on it
+        elif stick_state[i] == 0 and k == STOP_TO_UPPER:
+            q[i] = upper
+        else:  # min/max: never beyond a stop by the LCP's round-off
+            q[i] = min(max(q[i] + dt * vn[i], lower), upper)
+        f = lam[i] - st + joint_params[PARAM_VISCOUS, i] * vn[i]
         work[WORK_FRICTION, i] = f
         work[WORK_SUM_FRICTION, i] += f
         work[WORK_SUM_V, i] += vn[i]
-    return 1 if step_begin(tau, v, joint_params, work, varying) else 0
+        work[WORK_STOP, i] = st
+        work[WORK_SUM_STOP, i] += st
+        work[WORK_STOP_KIND, i] = STOP_NONE
+        work[WORK_STOP_SHIFT, i] = 0.0
+    return STOPPED + (1 if step_begin(tau, v, joint_params, work, varying) else 0)
+
+
+@_compiled
+def _stage_d(q: np.ndarray, vn: np.ndarray, dt: float, minv: np.ndarray, vf: np.ndarray,
+             blo: np.ndarray, bhi: np.ndarray, joint_params: np.ndarray, work: np.ndarray,
+             stick_state: np.ndarray, lam: np.ndarray, released: np.ndarray,
+             max_iter: int) -> int:
+    """Stage D of step_end_lcp: give each joint that would pass a stop (q + dt vn beyond it)
+    the constraint v+ >= (lower - q) / dt (STOP_TO_LOWER; mirrored for upper) and re-solve,
+    until none passes; one that then moves away from its stop without reaching it is
+    released once (its friction would act the other way). ``released`` is scratch (n,).
+    Returns as box_lcp (-1: no convergence)."""
+    n = q.shape[0]
+    released[:] = False
+    its = 0
+    for _ in range(4 * n + 2):  # each joint: passes, is released, passes (either stop) at most
+        changed = False
+        for i in range(n):
+            k = work[WORK_STOP_KIND, i]
+            lower, upper = joint_params[PARAM_LOWER, i], joint_params[PARAM_UPPER, i]
+            qn = q[i] + dt * vn[i]
+            to_lower = qn < lower and k != STOP_AT_LOWER and k != STOP_TO_LOWER
+            if to_lower or (qn > upper and k != STOP_AT_UPPER and k != STOP_TO_UPPER):
+                # (from the other stop too: a range shorter than one step's travel)
+                work[WORK_STOP_KIND, i] = STOP_TO_LOWER if to_lower else STOP_TO_UPPER
+                work[WORK_STOP_SHIFT, i] = ((lower if to_lower else upper) - q[i]) / dt
+                changed = True
+            elif not released[i] and ((k == STOP_TO_LOWER and stick_state[i] > 0 and vn[i] > 0.0)
+                                      or (k == STOP_TO_UPPER and stick_state[i] < 0
+                                          and vn[i] < 0.0)):
+                work[WORK_STOP_KIND, i] = STOP_NONE  # it does not reach the stop, moves away
+                work[WORK_STOP_SHIFT, i] = 0.0
+                released[i] = True
+                changed = True
+        if not changed:
+            return its
+        its = _stop_lcp(minv, dt, vf, blo, bhi, work, stick_state, lam, vn, max_iter)
+        if its < 0:
+            return -1
+    return its
+
+
+@_compiled
+def _stop_lcp(minv: np.ndarray, dt: float, vf: np.ndarray, blo: np.ndarray, bhi: np.ndarray,
+              work: np.ndarray, stick_state: np.ndarray, lam: np.ndarray, vn: np.ndarray,
+              max_iter: int) -> int:
+    """box_lcp on the friction boxes ``[blo, bhi]`` with the hard stops (``work`` rows
+    WORK_STOP_KIND, WORK_STOP_SHIFT) folded in: a stop makes one side of the joint's box
+    infinite and, for STOP_TO_*, shifts its velocity by its bound (rad/s). ``vn`` gets v+
+    (rad/s), ``lam`` the total torque (friction + stop, N*m)."""
+    n = vf.shape[0]
+    b, lo, hi = vf.copy(), blo.copy(), bhi.copy()
+    shift = work[WORK_STOP_SHIFT]
+    for i in range(n):
+        k = work[WORK_STOP_KIND, i]
+        if k == STOP_AT_LOWER or k == STOP_TO_LOWER:
+            hi[i] = bhi[i] if k == STOP_AT_LOWER else blo[i]
+            lo[i] = -np.inf
+            if stick_state[i] < 0:
+                stick_state[i] = 0
+        elif k == STOP_AT_UPPER or k == STOP_TO_UPPER:
+            lo[i] = blo[i] if k == STOP_AT_UPPER else bhi[i]
+            hi[i] = np.inf
+            if stick_state[i] > 0:
+                stick_state[i] = 0
+        b[i] -= shift[i]
+    its = box_lcp(minv, dt, b, lo, hi, stick_state, lam, vn, max_iter)
+    for i in range(n):
+        vn[i] += shift[i]
+    return its
 
 
 @_compiled
@@ -317,65 +485,34 @@ def step_free(q: np.ndarray, v: np.ndarray, a: np.ndarray, dt: float,
               varying: bool) -> int:
     """Semi-implicit Euler update without dry friction (in place), then step_begin.
 
-    ``a`` is ABA's acceleration (rad/s^2), ``dt`` the step (s); returns as step_end_fast."""
-    for i in range(v.shape[0]):
+    ``a`` is ABA's acceleration (rad/s^2), ``dt`` the step (s); returns as step_end_fast,
+    -1 included: a joint that would pass a hard stop needs the LCP (step_end_lcp, whose
+    friction boxes are then [0, 0])."""
+    n = v.shape[0]
+    for i in range(n):
+        qn = q[i] + dt * (v[i] + dt * a[i])
+        if qn < joint_params[PARAM_LOWER, i] or qn > joint_params[PARAM_UPPER, i]:
+            return -1
+    for i in range(n):
         v[i] += dt * a[i]
         q[i] += dt * v[i]
         f = joint_params[PARAM_VISCOUS, i] * v[i]
         work[WORK_FRICTION, i] = f
         work[WORK_SUM_FRICTION, i] += f
         work[WORK_SUM_V, i] += v[i]
+        work[WORK_STOP, i] = 0.0
     return 1 if step_begin(tau, v, joint_params, work, varying) else 0
 
 
-# Batched plant: B runs side by side. Capitals are (B, n) stacks, one row per run (Q, V, A,
-# TAU; MINV is (k, n, n)); stick_state is (B, n) and work (N_WORK_ROWS, B, n), so that
-# work[WORK_TAU_TRY] (the trial torques) is one (B, n) block for pin.abaInParallel. Each run
-# goes through the same per-run kernels above, on views.
 @_compiled
-def batch_begin(TAU: np.ndarray, V: np.ndarray, joint_params: np.ndarray, work: np.ndarray,
-                varying: bool, moving: np.ndarray) -> None:
-    """step_begin for every run (row b); ``moving[b]`` gets its result (1 or 0)."""
-    for b in range(V.shape[0]):
-        moving[b] = 1 if step_begin(TAU[b], V[b], joint_params, work[:, b, :], varying) else 0
-
-
-@_compiled
-def batch_end(Q: np.ndarray, V: np.ndarray, A: np.ndarray, dt: float, joint_params: np.ndarray,
-              work: np.ndarray, stick_state: np.ndarray, TAU: np.ndarray, varying: bool,
-              dry: bool, moving: np.ndarray, need_lcp: np.ndarray) -> int:
-    """step_free / step_end_fast for every run; marks the runs that need the LCP and
-    returns how many do (the caller solves those with step_end_lcp)."""
-    count = 0
-    for b in range(Q.shape[0]):
-        need_lcp[b] = False
-        if not dry:
-            moving[b] = step_free(Q[b], V[b], A[b], dt, joint_params, work[:, b, :], TAU[b],
-                                  varying)
-            continue
-        r = -1
-        if moving[b] == 1:
-            r = step_end_fast(Q[b], V[b], A[b], dt, joint_params, work[:, b, :], stick_state[b],
-                              TAU[b], varying)
-        if r >= 0:
-            moving[b] = r
+def joint_configuration(q: np.ndarray, config: np.ndarray, iq: np.ndarray,
+                        continuous: np.ndarray) -> None:
+    """Pinocchio configuration ``config`` (model.nq,) of joint coordinates ``q`` (n,), in
+    place: coordinate i goes to ``config[iq[i]]``, as (cos, sin) at ``iq[i]``, ``iq[i] + 1``
+    where ``continuous[i]`` (Robot.configuration, compiled for the plant's loop)."""
+    for i in range(q.shape[0]):
+        if continuous[i]:
+            config[iq[i]] = np.cos(q[i])
+            config[iq[i] + 1] = np.sin(q[i])
         else:
-            need_lcp[b] = True
-            count += 1
-    return count
-
-
-@_compiled
-def batch_lcp(Q: np.ndarray, V: np.ndarray, A: np.ndarray, dt: float, MINV: np.ndarray,
-              idx: np.ndarray, joint_params: np.ndarray, work: np.ndarray,
-              stick_state: np.ndarray, TAU: np.ndarray, varying: bool, moving: np.ndarray) -> int:
-    """step_end_lcp for the runs ``idx`` (MINV[k] is run idx[k]'s M^-1); returns the first
-    run whose LCP failed, or -1."""
-    for k in range(idx.shape[0]):
-        b = idx[k]
-        r = step_end_lcp(Q[b], V[b], A[b], dt, MINV[k], joint_params, work[:, b, :],
-                         stick_state[b], LCP_MAX_ROUNDS, TAU[b], varying)
-        if r < 0:
-            return b
-        moving[b] = r
-    return -1
+            config[iq[i]] = q[i]

@@ -14,12 +14,19 @@ One step of length dt (semi-implicit, velocity level):
    or slides against its bound (maximal dissipation). This box LCP on an SPD
    matrix has a unique solution, found exactly by principal pivoting
    (closed form for one joint);
-4. ``q+ = q (+) dt v+`` (``pin.integrate``; plain addition when nq == nv, which
-   is the same thing for revolute and prismatic joints).
+   hard stops (the joint limits) are unilateral constraints of the same LCP: a joint on
+   its lower stop has ``v+ >= 0`` and one that would pass it within the step
+   ``v+ >= (lower - q) / dt`` (it lands on it: an inelastic impact), each by making one
+   side of its box infinite (and shifting its velocity); mirrored for the upper stop;
+4. ``q+ = q + dt v+``: one coordinate per joint, the multi-turn angle of a continuous
+   joint too (each Pinocchio call gets its (cos, sin) pair, Robot.configuration's map
+   compiled as ``joint_configuration``; adding dt v+ to the angle is ``pin.integrate`` on
+   that pair). Continuous joints have no stops.
 
 Fast path: when every joint with friction is sliding, the guess "every joint
 keeps sliding against its bound" is checked with a single ABA call and kept
-if every velocity keeps its sign; it is then the unique LCP solution.
+if every velocity keeps its sign and no joint would pass a stop; it is then the unique
+LCP solution. A step far from the stops is computed exactly as without them.
 
 The plant knows nothing about controllers: it takes the drive torque
 ``gain * u`` (N*m or N) and returns the state.
@@ -44,13 +51,15 @@ from .errors import ConfigError, DivergenceError, TdcacError
 from .friction import Friction, LuGre
 from .checks import check_inside_limits, joint_array
 from ._kernels import (LCP_MAX_ROUNDS, N_PARAM_ROWS, N_WORK_ROWS, PARAM_COULOMB, PARAM_COULOMB_NEG,
-                       PARAM_DAMPING, PARAM_STATIC, PARAM_STRIBECK_EXP, PARAM_STRIBECK_V,
-                       PARAM_VISCOUS, WORK_FRICTION, WORK_HI, WORK_LO, WORK_SUM_FRICTION,
-                       WORK_SUM_V, WORK_TAU_TRY, box_lcp, step_begin, step_end_fast,
-                       step_end_lcp, step_free)
+                       PARAM_DAMPING, PARAM_LOWER, PARAM_STATIC, PARAM_STRIBECK_EXP,
+                       PARAM_STRIBECK_V, PARAM_UPPER, PARAM_VISCOUS, STOPPED, WORK_FRICTION,
+                       WORK_HI, WORK_LO, WORK_STOP, WORK_STOP_KIND, WORK_SUM_FRICTION,
+                       WORK_SUM_STOP, WORK_SUM_V, WORK_TAU_TRY, box_lcp, joint_configuration,
+                       step_begin, step_end_fast, step_end_lcp, step_free)
 from .robot import Robot
 
-__all__ = ["Plant", "PlantState", "solve_box_lcp", "joint_array", "hold_steps", "MAX_HOLD_STEPS"]
+__all__ = ["Plant", "PlantState", "solve_box_lcp", "joint_array", "hold_steps", "MAX_HOLD_STEPS",
+           "stop_positions"]
 
 
 MAX_HOLD_STEPS = 10**9  # per call: hours of wall time (as a scenario's cap on a whole run)
@@ -97,23 +106,34 @@ def solve_box_lcp(W: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     return lam, w, stick_state
 
 
+def stop_positions(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """The hard stops per joint, (lower, upper) of shape (n,), rad or m: the joint limits
+    (Robot.lower, Robot.upper), -inf / +inf where a joint has none (a non-finite limit, a
+    continuous joint)."""
+    lower, upper = robot.lower, robot.upper
+    return np.where(np.isfinite(lower), lower, -np.inf), np.where(np.isfinite(upper), upper, np.inf)
+
+
 class Plant:
-    """Pinocchio plant with exact per-joint dry friction.
+    """Pinocchio plant with exact per-joint dry friction and hard stops at the joint limits.
 
     Args:
-        robot: the robot (model, friction, actuator damping).
+        robot: the robot (model, friction, actuator damping, joint limits).
         dt: step, s.
         friction: False runs friction-free (pure ABA, actuator damping kept).
         lugre: optional LuGre model used *instead of* the exact dry friction
             (the smooth alternative; explicit bristle torque, implicit sigma2).
+        joint_limits: True enforces the position limits as hard stops (see
+            :func:`stop_positions`); False lets the joints pass them.
     """
 
     def __init__(self, robot: Robot, dt: float, *, friction: bool = True,
-                 lugre: LuGre | None = None) -> None:
+                 lugre: LuGre | None = None, joint_limits: bool = True) -> None:
         if not isinstance(robot, Robot):
             raise ConfigError("robot", type(robot).__name__, "a Robot, e.g. Robot.load(name)")
-        if not isinstance(friction, (bool, np.bool_)):
-            raise ConfigError("friction", friction, "True or False")
+        for name, flag in (("friction", friction), ("joint_limits", joint_limits)):
+            if not isinstance(flag, (bool, np.bool_)):
+                raise ConfigError(name, flag, "True or False")
         if lugre is not None and not isinstance(lugre, LuGre):
             raise ConfigError("lugre", type(lugre).__name__, "a LuGre model or None")
         self.robot = robot
@@ -130,9 +150,16 @@ class Plant:
         model = robot.model.copy()
         if self._damping.any():  # implicit damping: step with the inertia M + dt D
             model.armature = model.armature + self.dt * self._damping
-        if model.nq != model.nv:  # pragma: no cover - Robot only accepts nq == nv joints
-            raise ConfigError("joints", model.nq, "every joint needs nq == nv")
         self.model = model
+        # continuous joints: Pinocchio is given (cos, sin) of the angle (Robot.configuration,
+        # compiled: joint_configuration), in a buffer refilled before each ABA call
+        self._continuous = model.nq != model.nv
+        self._config = np.array(robot.configuration(robot.home), float)
+        self._config_index = np.empty(n, np.int64)
+        self._config_cos_sin = np.zeros(n, np.bool_)
+        for j in range(1, model.njoints):
+            self._config_index[model.idx_vs[j]] = model.idx_qs[j]
+            self._config_cos_sin[model.idx_vs[j]] = model.nqs[j] == 2
         self.data = model.createData()
         self._dry = fr.has_dry
         self._varying_bounds = fr.has_stribeck
@@ -145,6 +172,11 @@ class Plant:
         params[PARAM_STATIC] = fr.static
         params[PARAM_STRIBECK_V] = fr.stribeck_velocity
         params[PARAM_STRIBECK_EXP] = fr.stribeck_exponent
+        self.joint_limits = bool(joint_limits)
+        if joint_limits:
+            params[PARAM_LOWER], params[PARAM_UPPER] = stop_positions(robot)
+        else:
+            params[PARAM_LOWER], params[PARAM_UPPER] = -np.inf, np.inf
         self._work = np.zeros((N_WORK_ROWS, n))
         # bounds that do not depend on v are set once here; step_begin refreshes the others
         self._work[WORK_LO], self._work[WORK_HI] = fr.bounds(np.ones(n))
@@ -153,12 +185,27 @@ class Plant:
         self.state = PlantState(0.0, robot.home.copy(), np.zeros(n))
         self.fast_steps = 0
         self.lcp_steps = 0
+        self.stop_steps = 0  # steps with a hard stop in play
+        self.held_at_stop = False  # whether the last hold had one (else its stop torque is 0)
 
     @property
     def friction_torque(self) -> np.ndarray:
         """Friction torque applied over the last step (dry impulse / dt plus viscous, N*m or
         N, positive when opposing positive motion). A view: copy it to keep it."""
         return self._work[WORK_FRICTION]
+
+    @property
+    def stop_torque(self) -> np.ndarray:
+        """Hard-stop torque applied over the last step (stop impulse / dt, N*m or N), with the
+        friction torque's sign convention (it enters ``M a = tau - h - friction - stop``): a
+        lower stop's is <= 0, an upper stop's >= 0. A view: copy it to keep it."""
+        return self._work[WORK_STOP]
+
+    @property
+    def held_stop_torque(self) -> np.ndarray:
+        """Sum over the steps of the last hold of :attr:`stop_torque` (N*m or N), as
+        :meth:`hold` returns the friction's. A view valid until the next hold."""
+        return self._work[WORK_SUM_STOP]
 
     def reset(self, q: np.ndarray | None = None, v: np.ndarray | None = None, t: float = 0.0) -> None:
         """Set the state: q (rad or m, default robot home), v (rad/s or m/s, default rest),
@@ -167,13 +214,13 @@ class Plant:
         n = self.n
         if q is None:
             q = self.robot.home.copy()
-        else:  # as simulate's q0: the plant does not model limit stops
+        else:  # as simulate's q0: a state beyond a stop is not physical
             q = joint_array("q", q, (n,), "rad or m").copy()
             check_inside_limits("q", q, self.robot)
         v = np.zeros(n) if v is None else joint_array("v", v, (n,), "rad/s or m/s").copy()
         t = positive_float("t", t, strict=False)
         self.state = PlantState(t, q, v)
-        self._work[WORK_FRICTION:] = 0.0  # the friction row and its sums
+        self._work[WORK_STOP_KIND:] = 0.0  # the stop scratch, friction and stop rows, sums
         self._stick_state[:] = np.sign(v)
         if self.lugre is not None:
             self.lugre.reset()
@@ -189,7 +236,8 @@ class Plant:
     def hold(self, tau: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """Take ``steps`` (>= 0) steps under a held torque ``tau`` (n values, N*m or N); return
         the sums over those steps of the friction torque (N*m or N) and of the end-of-step
-        velocity (rad/s or m/s), as views valid until the next call.
+        velocity (rad/s or m/s), as views valid until the next call (the stop torque's sum
+        is :attr:`held_stop_torque`).
 
         ``tau``, ``steps`` and the state are checked first (ShapeError, ConfigError: the
         compiled kernels would read out of bounds, or take NaN for rest and freeze q), and a
@@ -223,32 +271,44 @@ class Plant:
         q, v, dt = s.q, s.v, self.dt
         joint_params, work, stick_state = self._joint_params, self._work, self._stick_state
         model, data, tau_try, lugre = self.model, self.data, self._tau_try, self.lugre
-        varying, dry = self._varying_bounds, self._dry
+        varying, dry, continuous = self._varying_bounds, self._dry, self._continuous
         aba, minverse, world = pin.aba, pin.computeMinverse, pin.Convention.WORLD
-        work[WORK_SUM_FRICTION:] = 0.0  # both sums
-        fast = 0
+        config, config_index, cos_sin = self._config, self._config_index, self._config_cos_sin
+        stopped_flag = STOPPED  # a local: read in every LCP step
+        work[WORK_SUM_FRICTION:] = 0.0  # the sums
+        fast = stopped = at_stop = 0  # fast-path steps, frictionless LCP steps, steps at a stop
         moving: int = step_begin(tau, v, joint_params, work, varying)  # then 1, 0 or -1
         for _ in range(steps):
             if lugre is not None:
                 tau_try -= lugre.step(v, dt)
             # WORLD convention so that computeMinverse(model, data) can reuse this pass
-            a = aba(model, data, q, v, tau_try, world)
+            if continuous:
+                joint_configuration(q, config, config_index, cos_sin)
+                a = aba(model, data, config, v, tau_try, world)
+            else:
+                a = aba(model, data, q, v, tau_try, world)
             if not dry:
                 moving = step_free(q, v, a, dt, joint_params, work, tau, varying)
-                continue
-            if moving:
+                if moving >= 0:
+                    continue
+                stopped += 1
+            elif moving:
                 moving = step_end_fast(q, v, a, dt, joint_params, work, stick_state, tau, varying)
                 if moving >= 0:
                     fast += 1
                     continue
             moving = step_end_lcp(q, v, a, dt, minverse(model, data), joint_params, work,
                                   stick_state, LCP_MAX_ROUNDS, tau, varying)
-            if moving < 0:
+            if moving >= stopped_flag:
+                moving -= stopped_flag
+                at_stop += 1
+            elif moving < 0:
                 raise TdcacError(f"friction LCP did not converge at t = {s.t} s (inertia not SPD?)")
         s.t += steps * dt
+        self.stop_steps += at_stop
+        self.held_at_stop = at_stop > 0
         self.fast_steps += fast
-        if dry:
-            self.lcp_steps += steps - fast
+        self.lcp_steps += (steps - fast) if dry else stopped
         return work[WORK_SUM_FRICTION], work[WORK_SUM_V]
 
     def run(self, tau: np.ndarray, steps: int) -> PlantState:

@@ -26,11 +26,16 @@ _META_MAX = 16 * 2**20  # bytes of the __meta__ record read at most (a result's 
 _FINITE = ("t", "q", "q_ref")  # simulate logs only samples where these are finite
 _ARRAYS = ("t", "q", "qdot", "q_ref", "qdot_ref", "command", "applied_command", "applied_torque",
            "friction_torque")
+_OPTIONAL = ("stop_torque",)  # arrays files written before them lack (read as zeros)
 
 
 @dataclass(frozen=True)
 class Result:
-    """Logged closed-loop run; arrays are (N, n) per sample t_k (shape (N,) for t)."""
+    """Logged closed-loop run; arrays are (N, n) per sample t_k (shape (N,) for t).
+
+    ``friction_torque`` and ``stop_torque`` (the joint-limit hard stops' torque; zeros when
+    not given) are averages over each controller period, N*m or N, positive when opposing
+    positive motion (a lower stop's is <= 0)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -45,6 +50,11 @@ class Result:
     joint_names: list[str] = field(default_factory=list)
     metadata: dict = field(default_factory=dict)
     diverged: DivergenceError | None = None
+    stop_torque: np.ndarray = None  # type: ignore[assignment]  # zeros when not given
+
+    def __post_init__(self) -> None:
+        if self.stop_torque is None:
+            object.__setattr__(self, "stop_torque", np.zeros_like(self.friction_torque))
 
     @property
     def error(self) -> np.ndarray:
@@ -203,7 +213,7 @@ class Result:
                 "diverged": None if self.diverged is None else {
                     "t": self.diverged.t, "joint": self.diverged.joint,
                     "reason": self.diverged.reason}}
-        arrays = {k: getattr(self, k) for k in _ARRAYS}
+        arrays = {k: getattr(self, k) for k in _ARRAYS + _OPTIONAL}
         arrays.update({f"signal_{k}": v for k, v in self.signals.items()})
 
         arrays["__meta__"] = np.array(json.dumps(meta, sort_keys=True))
@@ -249,7 +259,7 @@ class Result:
                 names = meta.get("signals", [])
                 if not isinstance(names, list) or not all(isinstance(k, str) for k in names):
                     raise FormatError(f"{bad}: its signal list is malformed")
-                arrays = {k: z[k] for k in _ARRAYS}
+                arrays = {k: z[k] for k in _ARRAYS + _OPTIONAL if k in z.files}
                 signals = {k: z[f"signal_{k}"] for k in names}
         except FileNotFoundError:
             raise FormatError(f"result file {str(p)!r} does not exist") from None

@@ -3,7 +3,9 @@
 What the controller sees at sample k (time t_k = k L):
 
 * ``q_k``: the encoder reading ``res * round((q(t_{k-d}) + noise) / res)`` with an
-  integer delay of ``d`` samples (``res = 0`` is an ideal sensor);
+  integer delay of ``d`` samples (``res = 0`` is an ideal sensor); for a continuous joint
+  ``q`` is its multi-turn angle, which it reports as an absolute multi-turn encoder does
+  (3.5 turns read 7 pi, to the nearest of its ``counts_per_rev``);
 * ``qdot_k = (q_k - q_{k-1}) / L`` (backward difference);
 * ``qddot_{k-1} = (q_k - 2 q_{k-1} + q_{k-2}) / L**2``, the second difference,
   i.e. the acceleration at the previous sample that the TDE pairs with the

@@ -11,14 +11,14 @@ Every controller period L, at t_k = k L:
 
 Logged per sample (arrays of shape (N, n)): the true state at t_k, the reference,
 the requested and the applied command, the joint torque applied by the drive
-(gain u - back-EMF, averaged over the period), the friction torque (averaged),
-and the controller's internal signals (H_hat, eps_hat).
+(gain u - back-EMF, averaged over the period), the friction torque and the hard-stop
+torque (both averaged), and the controller's internal signals (H_hat, eps_hat).
 
 :func:`simulate` checks its input once, before the loop (the loop itself only adds what is
 free): argument types and joint counts, a whole number of periods, a reference below the
-Nyquist frequency and inside the joint limits, q0, and the disturbance's first value. A run
-whose logged position leaves the joint limits has diverged there (the plant models no
-limit stops).
+Nyquist frequency and inside the joint limits, q0, and the disturbance's first value. The
+plant stops the joints at their limits (``SimOptions.joint_limits``); with the stops off, a
+run whose logged position leaves the limits has diverged there.
 """
 
 from __future__ import annotations
@@ -54,6 +54,9 @@ class SimOptions:
         seed: seed of the sensor noise generator.
         error_bound: |e| beyond this (rad or m) on any joint counts as divergence.
         friction: False runs the plant without friction.
+        joint_limits: True (default) makes the joint limits hard stops of the plant
+            (inelastic, exact; tdcac_arm.plant); False lets the joints pass them, and a run
+            whose logged position leaves them has diverged there.
         log_every: keep every k-th sample in the result (1 = all; memory for long runs).
         velocity_cutoff, acceleration_cutoff: optional first-order low-pass (rad/s) on the
             estimated qdot and qddot (None: raw backward differences).
@@ -64,6 +67,7 @@ class SimOptions:
     seed: int = 0
     error_bound: float = 1.0
     friction: bool = True
+    joint_limits: bool = True
     log_every: int = 1
     velocity_cutoff: float | None = None
     acceleration_cutoff: float | None = None
@@ -74,8 +78,9 @@ class SimOptions:
             raise ConfigError("substeps", self.substeps, "must be <= 100000")
         positive_int("log_every", self.log_every)
         positive_float("error_bound", self.error_bound)
-        if not isinstance(self.friction, (bool, np.bool_)):
-            raise ConfigError("friction", self.friction, "True or False")
+        for name in ("friction", "joint_limits"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ConfigError(name, getattr(self, name), "True or False")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
                 or self.seed < 0:
             raise ConfigError("seed", self.seed, "an integer >= 0")
@@ -199,7 +204,7 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
     if keep_bytes > 16 * 2**30:
         raise ConfigError("log_every", opts.log_every, f"the log would take {keep_bytes / 2**30:.0f} "
                           "GiB; raise log_every (decimated logging) for such a long run")
-    plant = Plant(robot, L / sub, friction=opts.friction)
+    plant = Plant(robot, L / sub, friction=opts.friction, joint_limits=opts.joint_limits)
     if q0 is None:
         q_start = joint_array("trajectory q_d(0)", trajectory.sample(0.0)[0], (n,), "rad or m")
     else:
@@ -208,6 +213,7 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
     plant.reset(q=q_start)
     act = robot.actuator
     state = plant.state
+    stop_sum = plant.held_stop_torque  # a view, refilled by each hold
     w: Any = _first_disturbance(disturbance, n)
     loop = SampledLoop(robot, controller, trajectory, steps, opts, enc, state.q,
                        np.random.default_rng(opts.seed))
@@ -216,6 +222,7 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
     log = {k: np.empty((keep, n)) for k in (
         "q", "qdot", "q_ref", "qdot_ref", "command", "applied_command", "applied_torque",
         "friction_torque")}
+    log["stop_torque"] = np.zeros((keep, n))  # written only after a hold at a stop
     sig = {k: np.empty((keep, n)) for k in controller.signal_names}
     t_log = np.empty(keep)
     diverged: DivergenceError | None = None
@@ -258,13 +265,16 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
         fsum, vsum = plant._hold(tau, sub)  # checked once above: no per-sample cost
         if log_now:
             log["friction_torque"][j] = fsum / sub
+            if plant.held_at_stop:
+                log["stop_torque"][j] = stop_sum / sub
             log["applied_torque"][j] = act.torque_of(u_app, vsum / sub)
             j += 1
         loop.u_prev = u_app
         if progress is not None and k % tick == 0:
             progress(k / steps)
     samples = k + (diverged is None)
-    left = left_limits(t_log[:j], log["q"][:j], robot, q_start)
+    # with the stops on, the true state cannot leave the limits: nothing to check
+    left = None if opts.joint_limits else left_limits(t_log[:j], log["q"][:j], robot, q_start)
     if left is not None:  # earlier than any divergence the loop found: the run ends there
         j, diverged = left
         e_kept = np.abs(log["q_ref"][:j] - log["q"][:j])

@@ -32,7 +32,8 @@ def test_batch_matches_serial_on_the_ur5_with_noise(tmp_path):
 
 def test_batch_reports_divergence_like_serial(tmp_path):
     spec = tmp_path / "motor.toml"
-    spec.write_text('trajectory = "paper_decaying_sine"\nduration = 0.5\n'
+    # mbar = 7 is unstable: its error grows until the bound (before the rail's end stops it)
+    spec.write_text('trajectory = "paper_decaying_sine"\nduration = 0.5\nerror_bound = 0.05\n'
                     '[robot]\nname = "linear_motor"\nactuator = { voltage_limit = inf }\n'
                     '[controllers.tdc]\nmbar = 0.3\n')
     p = {"controllers.tdc.mbar": [0.3, 7.0]}

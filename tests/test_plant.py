@@ -24,7 +24,8 @@ def energy(robot, q, v):
 
 def test_ur5_energy_conserved_without_friction(bare_ur5):
     robot = bare_ur5.with_params(armature=0.05)
-    plant = Plant(robot, 1e-4, friction=False)
+    # the elbow swings past its pi limit: the stops off (their inelastic impact dissipates)
+    plant = Plant(robot, 1e-4, friction=False, joint_limits=False)
     plant.reset(q=np.array([0.3, -1.2, 1.0, 0.4, -0.6, 0.2]), v=np.array([0.5, 0, -0.5, 1, 0, -1.0]))
     e0, _ = energy(robot, plant.state.q, plant.state.v)
     drift, kmax = 0.0, 0.0

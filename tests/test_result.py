@@ -31,6 +31,23 @@ def synthetic(diverged=None, signals=None) -> Result:
                   diverged=diverged)
 
 
+def test_stop_torque_defaults_to_zeros_and_older_files_read_as_zeros(tmp_path):
+    """A file written before the hard stops (no stop_torque member) loads with zeros."""
+    import zipfile
+
+    r = synthetic()
+    assert r.stop_torque.shape == (11, 2) and not r.stop_torque.any()
+    new = r.save(tmp_path / "new.npz")
+    old = tmp_path / "old.npz"
+    with zipfile.ZipFile(new) as src, zipfile.ZipFile(old, "w") as dst:
+        for name in src.namelist():
+            if name != "stop_torque.npy":
+                dst.writestr(name, src.read(name))
+    back = Result.load(old)
+    assert back.stop_torque.shape == (11, 2) and not back.stop_torque.any()
+    assert back.friction_torque.tobytes() == r.friction_torque.tobytes()
+
+
 def test_error_and_reversal_times():
     r = synthetic()
     np.testing.assert_allclose(r.error, E, atol=1e-15)
@@ -93,10 +110,11 @@ def test_save_load_round_trip_is_bit_identical(tmp_path, rng):
     r = synthetic(diverged=DivergenceError(0.9, "a", "non-finite command or state"),
                   signals=signals)
     r = Result(**{**r.__dict__, "q": r.q + rng.standard_normal((11, 2)) * 1e-7,
-                  "qdot": np.array([[np.nan, np.inf]] * 11)})
+                  "qdot": np.array([[np.nan, np.inf]] * 11),
+                  "stop_torque": rng.standard_normal((11, 2))})
     back = Result.load(r.save(tmp_path / "r.npz"))
     for k in ("t", "q", "qdot", "q_ref", "qdot_ref", "command", "applied_command",
-              "applied_torque", "friction_torque"):
+              "applied_torque", "friction_torque", "stop_torque"):
         a, b = getattr(r, k), getattr(back, k)
         assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), k
     assert sorted(back.signals) == ["H_hat", "eps_hat"]

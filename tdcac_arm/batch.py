@@ -53,6 +53,10 @@ class BatchPlant:
                  threads: int = 1, joint_limits: bool = True) -> None:
         # one source of the model and parameters
         base = Plant(robot, dt, friction=friction, joint_limits=joint_limits)
+        if base.lugre is not None:  # the batch kernels hold the exact dry friction only
+            raise ConfigError("robot.friction.model", "lugre", "the exact friction (model = "
+                              "\"exact\") in a batch; run LuGre robots one at a time "
+                              "(simulate, or sweep --executor process)")
         self.base, self.dt, self.n = base, base.dt, base.n
         self.batch = positive_int("batch", batch, min_value=1)
         if self.batch > 100_000:  # ~100 floats of state per joint and run
@@ -205,6 +209,9 @@ def simulate_batch(robot: Robot, controllers: Sequence[Controller], trajectory: 
     rows as :func:`tdcac_arm.result.summary_row` (max and RMS |e| per joint after
     ``settle`` s, rad or m; divergence)."""
     opts = options or SimOptions()
+    if robot.actuator.driven:
+        raise ConfigError("executor", "batch", "the batch executor has no drive-train elements "
+                          "(actuator inductance, cogging); use the process executor")
     B, n = len(controllers), robot.n
     L, sub = opts.period, opts.substeps
     steps = int(round(duration / L))

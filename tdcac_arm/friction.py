@@ -186,6 +186,17 @@ class LuGre:
                              strict=True),
                    np.zeros(n))
 
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.z.shape[0])
+
+    def kinetic(self, v: np.ndarray) -> np.ndarray:
+        """Friction of steady sliding at velocity v: sign(v) g(v) + sigma2 v, N*m or N (the
+        counterpart of :meth:`Friction.kinetic`, e.g. for a friction feed-forward)."""
+        v = np.asarray(v, dtype=float)
+        return self.sigma0 * self.steady_state(v) + self.sigma2 * v
+
     def reset(self) -> None:
         """Relax every bristle (z = 0)."""
         self.z = np.zeros_like(self.z)

@@ -40,7 +40,7 @@ the compiled kernels see an array; the sampled loop calls the unchecked ``_hold`
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -122,7 +122,8 @@ class Plant:
         dt: step, s.
         friction: False runs friction-free (pure ABA, actuator damping kept).
         lugre: optional LuGre model used *instead of* the exact dry friction
-            (the smooth alternative; explicit bristle torque, implicit sigma2).
+            (the smooth alternative; explicit bristle torque, implicit sigma2). Default: the
+            robot's own when its friction is a :class:`LuGre` (``model = "lugre"``).
         joint_limits: True enforces the position limits as hard stops (see
             :func:`stop_positions`); False lets the joints pass them.
     """
@@ -140,6 +141,8 @@ class Plant:
         self.dt = positive_float("dt", dt)
         n = robot.n
         self.n = n
+        if lugre is None and friction and isinstance(robot.friction, LuGre):
+            lugre = replace(robot.friction, z=np.zeros(n))  # the robot's LuGre, own bristles
         fr = robot.friction if friction and lugre is None else Friction.none(n)
         if lugre is not None and lugre.z.shape != (n,):
             raise ConfigError("lugre", lugre.z.shape, f"parameters for {n} joints are needed")
@@ -278,9 +281,12 @@ class Plant:
         work[WORK_SUM_FRICTION:] = 0.0  # the sums
         fast = stopped = at_stop = 0  # fast-path steps, frictionless LCP steps, steps at a stop
         moving: int = step_begin(tau, v, joint_params, work, varying)  # then 1, 0 or -1
+        f_bristle = bristle_sum = 0.0  # LuGre's bristle torque (last step, sum), N*m
         for _ in range(steps):
             if lugre is not None:
-                tau_try -= lugre.step(v, dt)
+                f_bristle = lugre.step(v, dt)
+                tau_try -= f_bristle
+                bristle_sum = bristle_sum + f_bristle
             # WORLD convention so that computeMinverse(model, data) can reuse this pass
             if continuous:
                 joint_configuration(q, config, config_index, cos_sin)
@@ -304,6 +310,9 @@ class Plant:
                 at_stop += 1
             elif moving < 0:
                 raise TdcacError(f"friction LCP did not converge at t = {s.t} s (inertia not SPD?)")
+        if lugre is not None:  # friction torque = sigma2 v (in the kernels) + bristles
+            work[WORK_FRICTION] += f_bristle
+            work[WORK_SUM_FRICTION] += bristle_sum
         s.t += steps * dt
         self.stop_steps += at_stop
         self.held_at_stop = at_stop > 0

@@ -22,10 +22,10 @@ from typing import Any, Sequence
 import numpy as np
 import pinocchio as pin
 
-from ._params import per_joint, positive_float
+from ._params import call_with_keywords, per_joint, positive_float
 from .actuators import Actuator
 from .errors import ConfigError, UnknownNameError
-from .friction import Friction
+from .friction import Friction, LuGre
 from .checks import check_physical, coordinate_limits, joint_array
 from .robot_loading import read_robot_file, resolve_robot
 from .robot_models import (LoadedModel, VisualSource, load_example_robot_data, load_mjcf,
@@ -66,7 +66,8 @@ class Robot:
     Attributes:
         name: display name.
         model: Pinocchio model (armature = reflected rotor inertia already set).
-        friction: exact dry/viscous friction per joint.
+        friction: exact dry/viscous friction per joint (:class:`Friction`), or the LuGre
+            bristle model (:class:`LuGre`, friction ``model = "lugre"``; the plant copies it).
         actuator: drive per joint (command -> torque).
         encoder: position sensor per joint.
         home: default initial joint positions, shape (n,), rad or m (a continuous joint's
@@ -77,7 +78,7 @@ class Robot:
 
     name: str
     model: pin.Model
-    friction: Friction
+    friction: Friction | LuGre
     actuator: Actuator
     encoder: Encoder
     home: np.ndarray
@@ -327,11 +328,11 @@ class Robot:
             model.armature = per_joint("armature", armature, n, min_value=0.0).copy()
         if payload:
             _add_payload(model, payload, payload_com)
-        for field_, value, typ in (("friction", friction, Friction), ("actuator", actuator, Actuator),
-                                   ("sensor", encoder, Encoder)):
+        for field_, value, typ in (("friction", friction, (Friction, LuGre)),
+                                   ("actuator", actuator, Actuator), ("sensor", encoder, Encoder)):
             if value is not None and not isinstance(value, (dict, typ)):
                 raise ConfigError(field_, value, f"a table of {field_} parameters")
-        fr = _update(self.friction, friction, lambda t: self.friction.replace(**t))
+        fr = _update(self.friction, friction, lambda t: _update_friction(self.friction, t, n))
         act = _update(self.actuator, actuator, lambda t: _update_actuator(self.actuator, t, model))
         if isinstance(encoder, dict) and "counts_per_rev" in encoder:
             prismatic = [j for j, k in zip(self.joint_names, self.joint_kinds) if k == "prismatic"]
@@ -357,7 +358,8 @@ class Robot:
         """Plain-data summary for reports and metadata (SI units: rad or m, kg*m^2, N*m or N)."""
         return {"name": self.name, "n": self.n, "joints": self.joint_names,
                 "joint_types": list(self.joint_kinds),
-                "armature": self.armature.tolist(), "friction": self.friction.to_dict(),
+                "armature": self.armature.tolist(), "friction": ({"model": "lugre", **self.friction.to_dict()}
+                             if isinstance(self.friction, LuGre) else self.friction.to_dict()),
                 "actuator": {"kind": self.actuator.kind, **self.actuator.params},
                 "encoder": self.encoder.to_dict(), "home": self.home.tolist(),
                 "source": self.source}
@@ -404,6 +406,36 @@ def _update(current: Any, value: Any, from_table: Any) -> Any:
     if value is None:
         return current
     return from_table(value) if isinstance(value, dict) else value
+
+
+_LUGRE_ONLY = ("sigma0", "sigma1", "sigma2")
+_EXACT_ONLY = ("coulomb_negative", "viscous", "stribeck_exponent")
+
+
+def _update_friction(current: Friction | LuGre, table: dict, n: int) -> Friction | LuGre:
+    """``current`` updated by a friction table; ``model`` switches between the exact dry
+    friction ("exact") and LuGre ("lugre"), and a table naming another model starts afresh."""
+    table = dict(table)
+    kind = "lugre" if isinstance(current, LuGre) else "exact"
+    model = table.pop("model", kind)
+    if model not in ("exact", "lugre"):
+        raise ConfigError("friction.model", model, "one of: exact, lugre")
+    wrong = [k for k in (_EXACT_ONLY if model == "lugre" else _LUGRE_ONLY) if k in table]
+    if wrong:
+        raise ConfigError(f"friction.{wrong[0]}", table[wrong[0]],
+                          "only with model = \"exact\" (LuGre here has one Coulomb level, "
+                          "sigma2 as its viscous term and a Gaussian Stribeck curve)"
+                          if model == "lugre" else "only with model = \"lugre\"")
+    if model == "exact":
+        return (current if kind == "exact" else Friction.none(n)).replace(**table)
+    base = current.to_dict() if model == kind else {}
+    fields = {**base, **table}
+    missing = [k for k in ("sigma0", "sigma1", "coulomb") if k not in fields]
+    if missing:
+        raise ConfigError(f"friction.{missing[0]}", None,
+                          "required with model = \"lugre\" (sigma0, sigma1, coulomb; sigma2, "
+                          "static and stribeck_velocity optional)")
+    return call_with_keywords("friction", LuGre.create, n, fields)
 
 
 def _update_actuator(current: Actuator, table: dict, model: pin.Model) -> Actuator:

@@ -45,6 +45,13 @@ FRICTION_SCHEMA = Schema("friction", (
            "F_s only at rest", "rad/s or m/s"),
     Field("stribeck_exponent", JOINTS, "Stribeck exponent delta (2: Gaussian)", lo=0.0,
           lo_open=True, default=2.0),
+    Field("model", STRING, "exact: set-valued dry friction (true stick) + viscous; lugre: the "
+          "LuGre bristle model (smooth, creeps below breakaway; sigma2 is its viscous term); "
+          "a table naming another model than the robot's starts afresh", default="exact",
+          choices=("exact", "lugre")),
+    _level("sigma0", "[lugre] bristle stiffness (required)", "N*m/rad or N/m", lo_open=True),
+    _level("sigma1", "[lugre] bristle damping (required)", "N*m*s/rad or N*s/m"),
+    _level("sigma2", "[lugre] viscous coefficient", "N*m*s/rad or N*s/m"),
 ))
 SENSOR_SCHEMA = Schema("sensor", (
     _level("resolution", "encoder quantisation step (0: not quantised)", "rad or m", default=0.0),

@@ -376,7 +376,8 @@ def plot_friction_velocity(source: Any, model: Any = "auto", axes: Sequence[Axes
         s = np.linspace(0.0, 1.0, 400)[1:]
         v = np.concatenate([-s[::-1], [0.0, 0.0], s])[:, None] * vm  # (m, n)
         f = law.kinetic(v)
-        lo, hi = law.bounds(np.zeros(n))
+        # LuGre has no set-valued stick: its steady curve is drawn with the breakaway range
+        lo, hi = law.bounds(np.zeros(n)) if hasattr(law, "bounds") else (-law.static, law.static)
         f[s.size], f[s.size + 1] = lo, hi  # the stick range, drawn as a vertical segment
         v, f = _clean(v), _clean(f)
         for i, ax in zip(idx, axs):

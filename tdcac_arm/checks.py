@@ -271,7 +271,7 @@ def check_inside_limits(what: str, q: np.ndarray, robot: Robot) -> None:
         if not lower[i] <= q[i] <= upper[i]:
             raise ConfigError(f"{what} on joint {name}", float(q[i]),
                               f"must lie inside the joint limits [{lower[i]:.6g}, {upper[i]:.6g}]"
-                              " (the plant does not model limit stops)")
+                              " (a state beyond a hard stop is not physical)")
 
 
 def left_limits(t: np.ndarray, q: np.ndarray, robot: Robot, q_start: np.ndarray
@@ -294,5 +294,5 @@ def limits_reason(q: np.ndarray, robot: Robot) -> tuple[int, str]:
     divergence reason of a run that left them (serial here, or a batch's run)."""
     lower, upper = robot.lower, robot.upper
     i = int(np.argmax((q < lower) | (q > upper)))
-    return i, (f"left the joint limits [{lower[i]:.6g}, {upper[i]:.6g}] (q = {q[i]:.6g}; the "
-               "plant models no limit stops)")
+    return i, (f"left the joint limits [{lower[i]:.6g}, {upper[i]:.6g}] (q = {q[i]:.6g}; "
+               "joint_limits off: no hard stops)")

@@ -21,7 +21,9 @@ def test_version(capsys):
 def test_list_robots(capsys):
     assert main(["list", "robots", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert "linear_motor" in d["bundled"] and "ur5" in d["example_robot_data"]
+    assert "linear_motor" in d["bundled"] and "ur5" in d["bundled"]
+    assert "ur5" not in d["example_robot_data"] and "kinova" in d["example_robot_data"]
+    assert "talos" not in d["example_robot_data"]  # a humanoid: out of scope, not listed
 
 
 @pytest.mark.parametrize("argv, needle", [
@@ -236,7 +238,8 @@ def test_a_divergence_at_t0_is_reported_everywhere_as_strict_json(capsys, spec, 
 def test_sweep_json_and_sweep_json_file_are_strict(capsys, tmp_path):
     argv = ["sweep", "paper_linear_motor", "--controller", "tdc", "--param",
             "controllers.tdc.mbar=0.3,7.0", "--param", "duration=0.5", "--param",
-            "robot.actuator.voltage_limit=inf", "--executor", "serial", "--out", str(tmp_path),
+            "robot.actuator.voltage_limit=inf", "--param", "error_bound=0.05",  # held by a stop
+            "--executor", "serial", "--out", str(tmp_path),
             "--json", "--quiet"]
     assert main(argv) == 0
     d = strict(capsys.readouterr().out)

@@ -249,7 +249,8 @@ def test_a_run_that_leaves_the_joint_limits_has_diverged(mover):
     """No command, 400 N on 3 kg: the mover passes 0.15 m at t ~ 47 ms."""
     def run(**kw):
         return simulate(mover, PID(1, kp=0.0), DecayingSine.create(1, 0.0, 0.25), 0.2,
-                        disturbance=lambda t: np.array([400.0]), error_bound=10.0, **kw)
+                        disturbance=lambda t: np.array([400.0]), error_bound=10.0,
+                        joint_limits=False, **kw)  # with the hard stops it rests on one
 
     with pytest.raises(DivergenceError, match="left the joint limits"):
         run()
@@ -315,7 +316,7 @@ def test_plant_refuses_non_numbers_and_non_finite_values(mover):
 
 
 def test_a_state_that_overflows_is_a_divergence(mover):
-    plant = Plant(mover, 1e-2)
+    plant = Plant(mover, 1e-2, joint_limits=False)  # with the stops it rests on one
     with pytest.raises(DivergenceError, match="non-finite plant state"):
         plant.run([1.7e308], 2000)
 

@@ -31,6 +31,11 @@ def write(tmp_path, name, text):
     return p
 
 
+PLANAR_URDF = ('<robot name="p"><link name="base"/><link name="l1"><inertial><mass value="1"/>'
+               '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'
+               '</link><joint name="slide" type="planar"><parent link="base"/><child link="l1"/>'
+               '</joint></robot>')
+
 CASES = {
     "missing_urdf": (lambda t: Robot.from_urdf(t / "nope.urdf"), FormatError, "does not exist"),
     "malformed_urdf": (lambda t: Robot.from_urdf(write(t, "bad.urdf", "<robot><link")),
@@ -38,8 +43,12 @@ CASES = {
     "unknown_robot": (lambda t: Robot.load("no_such_robot"), UnknownNameError, "linear_motor"),
     "unknown_locked_joint": (lambda t: Robot.from_example_robot_data("ur5", locked_joints=["j9"]),
                              UnknownNameError, "shoulder_pan_joint"),
-    "continuous_joints": (lambda t: Robot.load("double_pendulum_continuous"), ConfigError,
-                          "only 1-DOF revolute or prismatic"),
+    "unsupported_joint": (lambda t: Robot.from_urdf(write(t, "p.urdf", PLANAR_URDF)), ConfigError,
+                          "a planar joint inside the chain"),
+    "floating_base_kept": (lambda t: Robot.from_example_robot_data("so101", floating_base=True),
+                           ConfigError, "floating bases are out of scope"),
+    "lugre_key_without_lugre": (lambda t: Robot.load("linear_motor").with_params(
+        friction={"sigma0": 1e5}), ConfigError, 'only with model = "lugre"'),
     "unknown_controller": (lambda t: make_controller("lqr", 1, mbar=1.0), UnknownNameError, "tdcac"),
     "unknown_gain": (lambda t: make_controller("tdc", 1, mbar=1.0, gamma=3.0), ConfigError,
                      "allowed: mbar, kp, kd"),

@@ -38,6 +38,7 @@ def test_dask_local_cluster_is_bit_identical(serial):
 def test_sweep_reports_divergence(capsys):
     rc = main(["sweep", "paper_linear_motor", "--param", "controllers.tdc.mbar=0.3,7.0",
                "--param", "duration=0.5", "--param", "robot.actuator.voltage_limit=inf", "--controller", "tdc",
+               "--param", "error_bound=0.05",  # the unstable run is held by the rail's stop
                "--executor", "serial",
                "--json", "--quiet"])
     assert rc == 0

@@ -23,7 +23,7 @@ __all__ = ["check_formats", "export_plots", "export_animation", "export_sweep", 
 FIGURE_FORMATS = ("png", "svg", "pdf")  # --formats: any of these (default png)
 # figure file stems of a run (viz.plots.plot_result's keys, and the comparison)
 PLOT_STEMS = ("tracking_error", "command_torque", "friction", "friction_velocity",
-              "controllers_compared")
+              "controllers_compared", "tool_path")
 
 
 def check_formats(formats: Iterable[str] | None) -> tuple[str, ...]:
@@ -51,12 +51,13 @@ def export_plots(results: dict[str, Result], out: str | Path, settle: float = 0.
                  formats: Iterable[str] | None = None) -> list[Path]:
     """Write the figures of :func:`tdcac_arm.viz.plots.plot_result` with every result
     overlaid (tracking_error, command_torque, friction, friction_velocity) and, for
-    several results, controllers_compared (max |e| after ``settle`` s) to ``out``, each in
-    every one of ``formats`` (default PNG); returns the paths written.
+    several results, controllers_compared (max |e| after ``settle`` s), and for a tool-path
+    reference tool_path (desired and actual path of the tool) to ``out``, each in every one
+    of ``formats`` (default PNG); returns the paths written.
 
     A figure that cannot be drawn or saved (whatever the data) does not stop the others:
     it is skipped with one warning line (:class:`UserWarning`) naming it and the reason."""
-    from .viz import comparison, plots
+    from .viz import comparison, plots, tool_path
 
     formats = check_formats(formats)
     makers: dict[str, Callable[[], Any]] = {
@@ -66,6 +67,8 @@ def export_plots(results: dict[str, Result], out: str | Path, settle: float = 0.
         "friction_velocity": lambda: plots.plot_friction_velocity(results)}
     if len(results) > 1:
         makers["controllers_compared"] = lambda: comparison.plot_comparison(results, settle)
+    if tool_path.tool_frame(results) is not None:
+        makers["tool_path"] = lambda: tool_path.plot_tool_path(results)
     paths: list[Path] = []
     for stem, make in makers.items():
         def save(make: Any = make, stem: str = stem) -> list[Path]:

@@ -128,8 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("identify", help="identify a joint's friction model from measured data")
     sp.add_argument("files", nargs="+", metavar="FILE", help="CSV or CSV.gz logs to fit")
-    sp.add_argument("--model", required=True, help="coulomb_viscous, stribeck, lugre or auto (the first "
-                    "of lugre, stribeck, coulomb_viscous the data determine)")
+    sp.add_argument("--model", required=True, help="coulomb_viscous, stribeck, lugre or auto (of "
+                    "those the data determine, the lowest RMS; a tie keeps lugre, then stribeck)")
     sp.add_argument("--validate", nargs="+", metavar="FILE", help="logs evaluated, not fitted")
     sp.add_argument("--fourier", type=int, default=0, help="K Fourier terms in position "
                     "(a bias the plant does not apply; default 0)")

@@ -89,9 +89,10 @@ def cmd_list(args: argparse.Namespace) -> int:
     """`list robots|scenarios|controllers|trajectories`: names, as text or JSON."""
     from ._data import bundled_names
     from .controllers import CONTROLLERS
-    from .robot_loading import bundled_robot_names, example_robot_data_names
+    from .robot_loading import listed_robot_names
 
-    data = ({"bundled": bundled_robot_names(), "example_robot_data": example_robot_data_names()}
+    # robots: the bundled ones, then the example-robot-data arms that load (docs/robots.md)
+    data = (listed_robot_names()
             if args.what == "robots" else {"controllers": sorted(CONTROLLERS)}
             if args.what == "controllers" else {args.what: bundled_names(args.what)})
     if args.json:
@@ -323,6 +324,10 @@ def _identify_text(ident: Any, toml: str) -> str:
     width = max(map(len, ident.params))
     for k, v in ident.params.items():
         unit = PARAM_UNITS.get(k, "N*m")
+        if ident.model == "coulomb_viscous" and k == "offset":  # no coordinate of its own
+            lines.append(f"  {k:<{width}} = {v:12.6g} {unit} (not fitted: the least offset "
+                         f"keeping both Coulomb levels >= 0)")
+            continue
         lines.append(f"  {k:<{width}} = {v:12.6g} +- {ident.stderr[k]:.3g} {unit}")
     for title, rows in (("fit", ident.fit), ("validation", ident.validation)):
         for f in rows:
@@ -330,7 +335,7 @@ def _identify_text(ident: Any, toml: str) -> str:
                          f"(sliding rows: {f.samples - f.stick_samples}, RMS "
                          f"{f.rms_sliding_Nm:.4g}; stick |v| < {f.v_stick:.3g}: "
                          f"{f.stick_samples})")
-    lines += [f"not determined, so not chosen: {n}" for n in ident.notes]
+    lines += [f"not chosen: {n}" for n in ident.notes]
     lines.append(f"stick samples left out of the fit: {ident.excluded_stick}"
                  + (" (lugre fits every sample)" if ident.model == "lugre" else ""))
     return "\n".join(lines) + "\n\n" + toml
@@ -369,6 +374,15 @@ def cmd_identify(args: argparse.Namespace) -> int:
             return read_friction_log(path, columns)
         return arm_friction(read_arm_log(path, robot, columns), robot, args.joint)
 
+    seen: dict[Path, str] = {}
+    for f in [*args.files, *(args.validate or [])]:
+        # a file fitted twice halves its standard errors; fitted and validated, its
+        # "validation" RMS is in-sample
+        key = Path(f).resolve()
+        if key in seen:
+            raise ConfigError("FILE", f, f"each log once (it is the same file as "
+                              f"{seen[key]!r}; a --validate file must not be fitted)")
+        seen[key] = f
     fit_data = [load(f) for f in args.files]
     val_data = [load(f) for f in args.validate or []]
     ident = identify(fit_data, args.model, fourier=args.fourier, validate=val_data,

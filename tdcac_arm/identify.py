@@ -22,7 +22,8 @@ How a fit works (:func:`identify`):
 * **Identifiability.** :class:`IdentificationError` names a parameter the data cannot
   determine and why: too few sliding samples in a direction, no motion above the
   Stribeck velocity, no Stribeck dip, a parameter without effect or a rank-deficient
-  Jacobian (and which parameter it trades off with).
+  Jacobian (and which parameter it trades off with), a shape parameter (Stribeck
+  exponent, LuGre sigma0) whose standard error exceeds its value.
 """
 
 from __future__ import annotations
@@ -139,6 +140,9 @@ class _Problem:
 def _check_files(data: FrictionData | Sequence[FrictionData], what: str) -> list[FrictionData]:
     if isinstance(data, FrictionData):
         data = [data]
+    if isinstance(data, (str, bytes)) or not isinstance(data, Sequence):
+        raise ConfigError(what, type(data).__name__, "a FrictionData or a list of them "
+                          "(tdcac_arm.identify_data.read_friction_log)")
     data = list(data)
     if what == "data" and not data:
         raise ConfigError("data", data, "at least one FrictionData (tdcac_arm.identify_data"
@@ -157,8 +161,9 @@ def identify(data: FrictionData | Sequence[FrictionData], model: str, *, fourier
 
     Args:
         data: the files to fit (together).
-        model: the friction model, see tdcac_arm.friction_models; "auto" takes the first
-            of lugre, stribeck, coulomb_viscous that the data determine.
+        model: the friction model, see tdcac_arm.friction_models; "auto" takes, of
+            lugre, stribeck and coulomb_viscous, the one the data determine with the lowest
+            RMS over every fitted row.
         fourier: K, the number of Fourier terms in position (0-20).
         validate: files evaluated with the fitted model (not fitted).
         stick_velocity: |v| below it is stick (rad/s or m/s); default per file, see
@@ -168,6 +173,8 @@ def identify(data: FrictionData | Sequence[FrictionData], model: str, *, fourier
     Raises: UnknownNameError for a model, ConfigError for a bad option,
     IdentificationError when the data cannot determine a parameter.
     """
+    if joint is not None and not isinstance(joint, str):
+        raise ConfigError("joint", joint, "a joint name (str) or None")
     if model == "auto":
         return _auto(data, fourier=fourier, validate=validate, stick_velocity=stick_velocity,
                      joint=joint)
@@ -178,6 +185,9 @@ def identify(data: FrictionData | Sequence[FrictionData], model: str, *, fourier
         raise ConfigError("fourier", fourier, f"at most {MAX_FOURIER} position terms")
     fit_data = _check_files(data, "data")
     val_data = _check_files(validate, "validate")
+    if any(v is d for v in val_data for d in fit_data):
+        raise ConfigError("validate", "a fitted FrictionData", "files not fitted (a fitted "
+                          "file's validation RMS would be in-sample)")
     v_fixed = None if stick_velocity is None else positive_float("stick_velocity",
                                                                 stick_velocity)
     thresholds = [v_fixed if v_fixed is not None else stick_threshold(d) for d in fit_data]
@@ -202,6 +212,7 @@ def identify(data: FrictionData | Sequence[FrictionData], model: str, *, fourier
                                   f"pre-sliding displacement, so LuGre reduces to its static "
                                   f"curve; fit stribeck")
     stderr = _stderr(prob, x, bounds)
+    _check_shape(model, params, stderr)
     excluded = 0 if spec.dynamic else int(sum((~s).sum() for s in sliding))
     ident = Identification(model, params, stderr, [], [], bias, excluded, joint,
                            [d.name for d in fit_data])
@@ -215,20 +226,32 @@ AUTO_ORDER = ("lugre", "stribeck", "coulomb_viscous")
 
 
 def _auto(data: FrictionData | Sequence[FrictionData], **kw: object) -> Identification:
-    """``model="auto"``: the first of lugre, stribeck, coulomb_viscous that the data
-    determine; ``notes`` records why each earlier one was refused."""
+    """``model="auto"``: of lugre, stribeck, coulomb_viscous, the one the data determine with
+    the lowest RMS over every fitted row (a tie keeps the earlier); ``notes`` records why
+    each other one was not chosen. A determined fit can still be worse than a simpler one
+    (a LuGre fit on data without pre-sliding, whose bristle dynamics only add error), so
+    being determined alone does not choose a model."""
     notes: list[str] = []
-    for i, m in enumerate(AUTO_ORDER):
+    fits: list[tuple[float, Identification]] = []
+    last: IdentificationError | None = None
+    for m in AUTO_ORDER:
         try:
             ident = identify(data, m, **kw)  # type: ignore[arg-type]
         except IdentificationError as exc:
-            if i == len(AUTO_ORDER) - 1:
-                raise
-            notes.append(f"{m}: {exc}")
+            notes.append(f"{m}: not determined: {exc}")
+            last = exc
             continue
-        ident.notes.extend(notes)
-        return ident
-    raise AssertionError("unreachable")  # pragma: no cover
+        n = sum(f.samples for f in ident.fit)
+        fits.append((float(np.sqrt(sum(f.samples * f.rms_Nm ** 2 for f in ident.fit) / n)),
+                     ident))
+    if not fits:
+        assert last is not None
+        raise last
+    best_rms, best = min(fits, key=lambda f: f[0])  # min keeps the first of equal RMS
+    notes += [f"{i.model}: determined, but RMS {r:.4g} > {best_rms:.4g} of {best.model}"
+              for r, i in fits if i is not best]
+    best.notes.extend(notes)
+    return best
 
 
 def _file_fit(ident: Identification, d: FrictionData, v_stick: float) -> FileFit:
@@ -404,6 +427,24 @@ def _no_effect(model: str, name: str, p: dict[str, float]) -> str:
         return ("the data show no Stribeck dip (the fit has static = coulomb), so the "
                 "Stribeck curve has no effect; fit coulomb_viscous instead")
     return "it has no effect on the predicted friction of these data"
+
+
+# the parameter that carries a model's extra physics; undetermined, the model is not supported
+# by the data (a 1-sigma interval reaching zero: no Stribeck dip, no pre-sliding)
+_SHAPE = {"stribeck": ("stribeck_exponent", "the shape of the Stribeck dip (the data show "
+                       "no clear dip); fit coulomb_viscous"),
+          "lugre": ("sigma0", "the bristle stiffness (the data show no pre-sliding "
+                    "displacement); fit stribeck or coulomb_viscous")}
+
+
+def _check_shape(model: str, params: dict[str, float], stderr: dict[str, float]) -> None:
+    if model not in _SHAPE:
+        return
+    name, what = _SHAPE[model]
+    if stderr[name] > abs(params[name]):
+        raise IdentificationError(name, f"standard error {stderr[name]:.3g} exceeds the "
+                                  f"value {params[name]:.3g}: the data do not determine "
+                                  f"{what}")
 
 
 def _check_stribeck(p: dict[str, float], data: list[FrictionData],

@@ -6,7 +6,9 @@ acceleration (accepted, not used: no friction model here depends on it), and the
 torque. The shared data set's names (``time_s``, ``q_rad``,
 ``dq_rad_s``, ``ddq_rad_s2``, ``tau_friction_Nm``) and a few common ones are recognised
 (:data:`ROLE_NAMES`); any other through a mapping ``{role: column}`` (roles: time,
-position, velocity, acceleration, torque).
+position, velocity, acceleration, torque; each its own column, two recognised names for one
+role are refused rather than guessed). The separator (",", ";" or tab) is read off the
+header line, "#" lines before it are comments; cells must be finite, |x| <= MAX_ABS.
 
 Arm files (:func:`read_arm_log`) hold, for every joint NAME of the robot, columns
 ``q_NAME``, ``dq_NAME``, optionally ``ddq_NAME``, and ``tau_NAME`` (the joint torque the
@@ -27,12 +29,15 @@ import csv
 import gzip
 import io
 import math
+import os
+from array import array
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from ._params import positive_int
 from .errors import ConfigError, FormatError, UnknownNameError
 
 __all__ = ["FrictionData", "ROLES", "ROLE_NAMES", "parse_columns", "read_friction_log",
@@ -50,6 +55,7 @@ ROLE_NAMES: dict[str, tuple[str, ...]] = {
 }
 ARM_PREFIXES = {"position": "q_", "velocity": "dq_", "acceleration": "ddq_", "torque": "tau_"}
 MAX_ROWS = 10_000_000  # a log beyond this is refused before it is parsed into memory
+MAX_ABS = 1e100  # beyond it a value is no measurement, and sums of squares overflow
 
 
 @dataclass(frozen=True)
@@ -72,6 +78,34 @@ class FrictionData:
     tau: np.ndarray
     velocity_source: str = "logged"
 
+    def __post_init__(self) -> None:
+        # built by hand through the API too: the reader's guarantees, checked once here
+        # (equal 1-D float arrays, finite, time strictly increasing), so a fit never meets
+        # an IndexError or a NaN deep inside the optimiser
+        for f in ("t", "q", "v", "tau"):
+            raw = getattr(self, f)
+            try:
+                a = np.array(raw, dtype=float)
+            except (TypeError, ValueError):
+                raise ConfigError(f"FrictionData.{f}", type(raw).__name__,
+                                  "a 1-D array of numbers") from None
+            if a.ndim != 1:
+                raise ConfigError(f"FrictionData.{f}", f"shape {a.shape}", "a 1-D array")
+            if not (np.isfinite(a).all() and (np.abs(a) <= MAX_ABS).all()):
+                raise ConfigError(f"FrictionData.{f}", "a non-finite or huge value",
+                                  f"finite numbers of magnitude <= {MAX_ABS:g}")
+            object.__setattr__(self, f, a)
+        n = {f: len(getattr(self, f)) for f in ("t", "q", "v", "tau")}
+        if len(set(n.values())) != 1:
+            raise ConfigError("FrictionData", n, "t, q, v and tau of one length")
+        if n["t"] < 3:
+            raise ConfigError("FrictionData.t", f"{n['t']} samples", "at least 3")
+        if not (np.diff(self.t) > 0).all():
+            raise ConfigError("FrictionData.t", "not increasing", "strictly increasing time")
+        if self.velocity_source not in ("logged", "differentiated"):
+            raise ConfigError("FrictionData.velocity_source", self.velocity_source,
+                              "'logged' or 'differentiated'")
+
     @property
     def dt(self) -> np.ndarray:
         """Step before each sample, s (the first repeats the second)."""
@@ -79,7 +113,8 @@ class FrictionData:
         return np.concatenate([d[:1], d]) if len(d) else np.ones(1)
 
     def every(self, k: int) -> "FrictionData":
-        """Every k-th sample (a decimated copy, e.g. for a quick fit)."""
+        """Every k-th sample (a decimated copy, e.g. for a quick fit), k >= 1."""
+        k = positive_int("k", k)
         return replace(self, t=self.t[::k], q=self.q[::k], v=self.v[::k], tau=self.tau[::k])
 
 
@@ -88,6 +123,9 @@ def parse_columns(text: str | Mapping[str, str] | None) -> dict[str, str]:
     unknown role, an empty name or a role given twice."""
     if text is None:
         return {}
+    if not isinstance(text, (str, Mapping)):
+        raise ConfigError("columns", text, "a 'ROLE=NAME,...' string or a {role: column} "
+                          "mapping")
     items = list(text.items()) if isinstance(text, Mapping) else \
         [tuple(p.split("=", 1)) if "=" in p else (p, "") for p in str(text).split(",") if p.strip()]
     out: dict[str, str] = {}
@@ -99,45 +137,85 @@ def parse_columns(text: str | Mapping[str, str] | None) -> dict[str, str]:
             raise ConfigError("--columns", text, f"role {role!r} needs a column name: ROLE=NAME")
         if role in out:
             raise ConfigError("--columns", text, f"role {role!r} is given twice")
+        if col.lower() in (c.lower() for c in out.values()):
+            raise ConfigError("--columns", text, f"column {col!r} is named for two roles; "
+                              f"each role needs its own column")
         out[role] = col
     return out
 
 
+_SEPARATORS = (",", ";", "\t")
+
+
+def _open_text(p: Path) -> Any:
+    """The file as a text stream, gzip-decompressed when it starts with the gzip magic;
+    streamed, so a huge or endless file is refused by the row / field limits, not by memory."""
+    with p.open("rb") as fh:
+        magic = fh.read(2)
+    raw: Any = gzip.open(p, "rb") if magic == b"\x1f\x8b" else p.open("rb")
+    return io.TextIOWrapper(raw, encoding="utf-8-sig", newline="")
+
+
 def _read_table(path: str | Path) -> tuple[list[str], np.ndarray]:
-    """Header and float rows of a CSV or CSV.gz file; FormatError naming row and column."""
+    """Header and float rows of a CSV or CSV.gz file (separator ",", ";" or tab, taken from
+    the header line; lines starting with "#" before the header are comments); FormatError
+    naming row and column."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise ConfigError("file", path, "a file path (str or pathlib.Path)")
     p = Path(path)
     if not p.is_file():
-        raise ConfigError("file", str(path), "does not exist or is not a file")
+        raise ConfigError("file", str(path), "does not exist or is not a regular file")
     try:
-        raw = p.read_bytes()
-        text = gzip.decompress(raw).decode("utf-8-sig") if raw[:2] == b"\x1f\x8b" \
-            else raw.decode("utf-8-sig")
-    except (OSError, EOFError, UnicodeDecodeError, gzip.BadGzipFile) as exc:
+        with _open_text(p) as fh:
+            return _parse_rows(p.name, fh)
+    except (OSError, EOFError, UnicodeDecodeError, gzip.BadGzipFile, csv.Error) as exc:
         raise FormatError(f"{p.name}: cannot read it as CSV or gzip-compressed CSV ({exc})") \
             from None
-    rows = csv.reader(io.StringIO(text))
-    header = [h.strip() for h in next(rows, [])]
-    if not header or not any(header):
-        raise FormatError(f"{p.name}: empty file; expected a header row of column names")
-    values: list[list[float]] = []
-    for i, row in enumerate(rows, start=2):
+
+
+def _parse_rows(fname: str, fh: Any) -> tuple[list[str], np.ndarray]:
+    line_no, first = 0, ""
+    for first in fh:
+        line_no += 1
+        if first.strip() and not first.lstrip().startswith("#"):
+            break
+    else:
+        first = ""
+    if not first.strip():
+        raise FormatError(f"{fname}: empty file; expected a header row of column names")
+    sep = next((c for c in _SEPARATORS if c in first), ",")
+    header = [h.strip() for h in next(csv.reader([first], delimiter=sep))]
+    if all(_is_float(h) for h in header if h):
+        raise FormatError(f"{fname}: line {line_no} is numbers, not a header: the first "
+                          f"line must name the columns (e.g. time_s,q_rad,dq_rad_s,"
+                          f"tau_friction_Nm)")
+    dup = sorted({h for h in header if [x.lower() for x in header].count(h.lower()) > 1})
+    if dup or not all(header):
+        raise FormatError(f"{fname}: the header names a column twice or leaves one unnamed "
+                          f"({dup or header}); every column needs its own name")
+    values = array("d")  # 8 bytes a cell (a list of float lists: ~40): 1e7 rows fit
+    n_rows = 0
+    for i, row in enumerate(csv.reader(fh, delimiter=sep), start=line_no + 1):
         if not row or not "".join(row).strip():
             continue
         if len(row) != len(header):
-            raise FormatError(f"{p.name}: row {i} has {len(row)} values, the header "
-                              f"{len(header)} columns")
+            raise FormatError(f"{fname}: row {i} has {len(row)} values, the header "
+                              f"{len(header)} columns (separator {sep!r})")
         try:
             vals = [float(x) for x in row]
         except ValueError:
             bad = next(x for x in row if not _is_float(x))
-            raise FormatError(f"{p.name}: row {i}: {bad!r} is not a number") from None
-        if not all(map(math.isfinite, vals)):
-            col = header[next(j for j, x in enumerate(vals) if not math.isfinite(x))]
-            raise FormatError(f"{p.name}: row {i}, column {col!r}: not finite")
-        values.append(vals)
-        if len(values) > MAX_ROWS:
-            raise FormatError(f"{p.name}: more than {MAX_ROWS} rows")
-    return header, np.array(values, dtype=float).reshape(-1, len(header))
+            raise FormatError(f"{fname}: row {i}: {bad!r} is not a number") from None
+        if not all(math.isfinite(x) and abs(x) <= MAX_ABS for x in vals):
+            j = next(j for j, x in enumerate(vals) if not (math.isfinite(x) and abs(x) <= MAX_ABS))
+            what = "not finite" if not math.isfinite(vals[j]) else \
+                f"{vals[j]!r} exceeds the magnitude limit {MAX_ABS:g}"
+            raise FormatError(f"{fname}: row {i}, column {header[j]!r}: {what}")
+        values.extend(vals)
+        n_rows += 1
+        if n_rows > MAX_ROWS:
+            raise FormatError(f"{fname}: more than {MAX_ROWS} rows")
+    return header, np.frombuffer(values, dtype=float).reshape(n_rows, len(header)).copy()
 
 
 def _is_float(x: str) -> bool:
@@ -148,13 +226,17 @@ def _is_float(x: str) -> bool:
         return False
 
 
-def _column(name: str, header: list[str], table: np.ndarray, role: str, given: bool,
-            required: bool) -> np.ndarray | None:
+def _column(name: str, header: list[str], role: str, given: bool, required: bool
+            ) -> int | None:
+    """Index of ``role``'s column: the one named (``given``) or the first recognised name."""
     lower = [h.lower() for h in header]
     candidates = (name,) if given else ROLE_NAMES.get(role, (name,))
-    for c in candidates:
-        if c.lower() in lower:
-            return table[:, lower.index(c.lower())]
+    found = [header[lower.index(c.lower())] for c in candidates if c.lower() in lower]
+    if len(found) > 1:  # e.g. tau (the drive torque) beside tau_friction: do not guess
+        raise ConfigError(f"columns.{role}", found, f"one {role} column; name the one to use "
+                          f"with --columns {role}=NAME")
+    if found:
+        return header.index(found[0])
     if given:  # a column the user named must exist, even for an optional role
         raise UnknownNameError(f"{role} column", name, header)
     if not required:
@@ -168,8 +250,8 @@ def _time(fname: str, t: np.ndarray, minimum: int = 3) -> np.ndarray:
         raise FormatError(f"{fname}: {len(t)} rows; at least {minimum} are needed")
     if not (np.diff(t) > 0).all():
         i = int(np.argmax(np.diff(t) <= 0)) + 3  # 1-based file line of the offending row
-        raise FormatError(f"{fname}: time must increase strictly (row {i}: {t[i - 2]!r} after "
-                          f"{t[i - 3]!r})")
+        raise FormatError(f"{fname}: time must increase strictly (row {i}: "
+                          f"{float(t[i - 2])!r} after {float(t[i - 3])!r})")
     return t
 
 
@@ -182,8 +264,16 @@ def read_friction_log(path: str | Path, columns: str | Mapping[str, str] | None 
     mapping = parse_columns(columns)
     header, table = _read_table(path)
     fname = Path(path).name
-    col = {r: _column(mapping.get(r, r), header, table, r, r in mapping,
+    idx = {r: _column(mapping.get(r, r), header, r, r in mapping,
                       r in ("time", "position", "torque")) for r in ROLES}
+    used = [(r, i) for r, i in idx.items() if i is not None]
+    for r, i in used:  # one column read as two quantities is a mislabelled file
+        other = [o for o, k in used if k == i and o != r]
+        if other:
+            raise ConfigError(f"columns.{r}", header[i], f"a column other than the "
+                              f"{other[0]} column (each role needs its own column; name "
+                              f"them with --columns ROLE=NAME)")
+    col = {r: None if i is None else table[:, i] for r, i in idx.items()}
     t = _time(fname, col["time"])  # type: ignore[arg-type]
     q = np.asarray(col["position"])
     v = col["velocity"]
@@ -215,14 +305,25 @@ def read_arm_log(path: str | Path, robot: Any,
     mapping = parse_columns(columns)
     header, table = _read_table(path)
     fname = Path(path).name
-    t = _time(fname, _column(mapping.get("time", "time"), header, table, "time",  # type: ignore[arg-type]
-                             "time" in mapping, True))
+    it = _column(mapping.get("time", "time"), header, "time", "time" in mapping, True)
+    assert it is not None  # required: _column raised otherwise
+    t = _time(fname, table[:, it])
+    lower = {h.lower() for h in header}
+    prefixes = {role: mapping.get(role, p) for role, p in ARM_PREFIXES.items()}
+    for role, prefix in prefixes.items():
+        other = [r for r, p in prefixes.items() if r != role and p.lower() == prefix.lower()]
+        if other:
+            raise ConfigError(f"columns.{role}", prefix, f"a prefix other than the {other[0]} "
+                              f"prefix (each role needs its own columns)")
     arrays: dict[str, np.ndarray | None] = {}
-    for role, prefix in ARM_PREFIXES.items():
-        prefix = mapping.get(role, prefix)
-        cols = [_column(prefix + j, header, table, role, True,
-                        role in ("position", "torque")) for j in robot.joint_names]
-        arrays[role] = None if any(c is None for c in cols) else np.stack(cols, axis=1)  # type: ignore[arg-type]
+    for role, prefix in prefixes.items():
+        optional = role in ("velocity", "acceleration") and role not in mapping
+        if optional and not any((prefix + j).lower() in lower for j in robot.joint_names):
+            arrays[role] = None  # not logged: differentiated below
+            continue
+        # a role logged for some joints must be logged for all (a typo, not an absence)
+        cols = [_column(prefix + j, header, role, True, True) for j in robot.joint_names]
+        arrays[role] = table[:, [c for c in cols if c is not None]]
     q, tau = arrays["position"], arrays["torque"]
     assert q is not None and tau is not None
     dq, source = arrays["velocity"], "logged"

@@ -14,10 +14,12 @@ comments with their values. Units: N*m (N), rad/s (m/s), s.
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import numpy as np
 
+from .friction import LuGre
 from .friction_models import PARAM_UNITS, plant_model
 from .identify import Identification
 from .identify_data import FrictionData
@@ -30,6 +32,17 @@ def _value(x: float) -> str:
     return repr(float(x))
 
 
+def _comment(text: str) -> str:
+    """Text safe inside a TOML comment: a control character (a newline in a file name or a
+    joint label would end the comment and inject a key) is written escaped."""
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode() for c in text)
+
+
+def _string(text: str) -> str:
+    """A TOML basic string: JSON's escapes are TOML's, and TOML also wants DEL escaped."""
+    return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
 def friction_toml(ident: Identification, robot: Any = None) -> str:
     """The block as TOML text (``robot``: a tdcac_arm.Robot whose joint ``ident.joint``
     was identified, for per-joint lists)."""
@@ -37,10 +50,10 @@ def friction_toml(ident: Identification, robot: Any = None) -> str:
     p = ident.plant_params()
     files = ", ".join(ident.sources)
     lines = ["[friction]",
-             f"# identified by tdcac-arm identify (model {m}) from {files}"
-             + (f", joint {ident.joint}" if ident.joint else ""),
-             "# " + "; ".join(f"{f.file}: RMS {f.rms_Nm:.4g} N*m over {f.samples} rows"
-                              for f in ident.fit)]
+             _comment(f"# identified by tdcac-arm identify (model {m}) from {files}"
+                      + (f", joint {ident.joint}" if ident.joint else "")),
+             _comment("# " + "; ".join(f"{f.file}: RMS {f.rms_Nm:.4g} N*m over {f.samples} "
+                                       f"rows" for f in ident.fit))]
     if m == "lugre":
         lines.append('model = "lugre"')
     if m == "coulomb_viscous":
@@ -51,8 +64,8 @@ def friction_toml(ident: Identification, robot: Any = None) -> str:
     current = robot.friction.to_dict() if lists else {}
     text: str
     if robot is not None and robot.n > 1 and not lists:
-        lines.append(f"# the scalars below apply to every joint; for joint {ident.joint} "
-                     f"only, give lists over {robot.joint_names}")
+        lines.append(_comment(f"# the scalars below apply to every joint; for joint "
+                              f"{ident.joint} only, give lists over {robot.joint_names}"))
     for k, v in p.items():
         unit = PARAM_UNITS[k]
         if lists:
@@ -62,7 +75,7 @@ def friction_toml(ident: Identification, robot: Any = None) -> str:
         else:
             text = _value(v)
         lines.append(f"{k} = {text}  # {unit}")
-    lines.append(f'source = "tdcac-arm identify, model {m}, from {files}"')
+    lines.append(f"source = {_string(f'tdcac-arm identify, model {m}, from {files}')}")
     lines.append("# not applied by the plant (a sensor or rigid-body-model bias, not friction):")
     lines.append(f"#   offset = {_value(ident.params['offset'])}  # N*m, constant")
     if ident.bias.terms:
@@ -98,11 +111,11 @@ def replay(ident: Identification, data: FrictionData, robot: Any = None
     model, vals = read_friction_block(friction_toml(ident, robot), j)
     law = plant_model(model, vals)
     v = data.v[:, None]
-    if model == "lugre":
-        law.z = law.steady_state(v[0])  # type: ignore[union-attr]
-        plant = law.simulate(v, data.dt)[:, 0]  # type: ignore[union-attr]
+    if isinstance(law, LuGre):
+        law.z = law.steady_state(v[0])
+        plant = law.simulate(v, data.dt)[:, 0]
     else:
-        plant = law.kinetic(v)[:, 0]  # type: ignore[union-attr]
+        plant = law.kinetic(v)[:, 0]
     names = ident.bias.names()
     bias = ident.bias.basis(data.q) @ np.array([ident.params[n] for n in names])
     return plant, plant + bias

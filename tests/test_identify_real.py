@@ -1,7 +1,7 @@
 """Identification on measured friction nobody here produced (../shared/data/friction: a
 Franka Panda joint 2 at three speeds, a FAIRINO arm's joints 1-3 at slow speed): on every
-file the RMS over every row of the ``auto`` fit (LuGre, or Stribeck / Coulomb-viscous
-where the data do not determine LuGre's parameters) is at most the best RMS of the publishing
+file the RMS over every row of the ``auto`` fit (of the models the data determine, the
+one with the lowest RMS) is at most the best RMS of the publishing
 authors' classical models (CV, Dahl, Stribeck, LuGre; their README) on that file.
 
 Kept fast: each file is fitted on a decimated copy (every k-th row, at most ~2000 rows)
@@ -46,3 +46,14 @@ def test_fit_beats_the_published_best_on_every_file(name):
     # plant applies (LuGre.step / Friction.kinetic) plus the stated bias, gives that RMS
     _, replayed = replay(r, d)
     assert float(np.sqrt(np.mean((replayed - d.tau) ** 2))) == pytest.approx(rms, rel=1e-12)
+
+
+def test_auto_takes_the_lowest_rms_not_the_first_determined():
+    # Franka high run: LuGre is determined but Stribeck fits better (docs table: 0.381 vs
+    # 0.384 on all rows); auto used to take LuGre because it is tried first
+    d = read_friction_log(DATA / "franka_case3_high.csv.gz")
+    r = identify(d.every(int(np.ceil(len(d.t) / 2000))), "auto")
+    assert r.model == "stribeck"
+    note = next(n for n in r.notes if n.startswith("lugre"))
+    worse, best = (float(x) for x in note.split("RMS ")[1].split(" of")[0].split(" > "))
+    assert best == pytest.approx(r.fit[0].rms_Nm, rel=1e-3) and worse > best

@@ -17,6 +17,7 @@ __all__ = [
     "ShapeError",
     "DivergenceError",
     "FormatError",
+    "IdentificationError",
     "close_matches",
     "did_you_mean",
     "short_repr",
@@ -118,6 +119,14 @@ class ShapeError(ConfigError):
 
 class FormatError(TdcacError, ValueError):
     """A file could not be read: malformed, wrong format or from a newer version."""
+
+
+class IdentificationError(TdcacError, ValueError):
+    """The data cannot determine a parameter: ``parameter`` names it, ``reason`` says why."""
+
+    def __init__(self, parameter: str, reason: str) -> None:
+        self.parameter, self.reason = parameter, reason
+        super().__init__(f"cannot identify {parameter}: {reason}")
 
 
 class DivergenceError(TdcacError, ArithmeticError):

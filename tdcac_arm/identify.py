@@ -34,27 +34,20 @@ from typing import Sequence
 import numpy as np
 
 from ._params import positive_float, positive_int
-from .errors import ConfigError, TdcacError, UnknownNameError
+from .errors import ConfigError, IdentificationError, UnknownNameError
 from .friction_models import (MODELS, Bias, from_internal, internal_bounds, internal_names,
                               param_names, predict, to_internal)
+from .identify_checks import (MIN_SLIDING, check_shape, check_stribeck, no_effect,
+                              precheck)
 from .identify_data import FrictionData
 
 __all__ = ["IdentificationError", "FileFit", "Identification", "identify", "stick_threshold",
            "MIN_SLIDING", "MAX_FOURIER"]
 
-MIN_SLIDING = 10  # sliding samples needed per direction (per parameter set, below)
 MAX_FOURIER = 20  # position terms beyond this fit the noise, not the friction
 _TR_SOLVER = "lsmr"  # iterative: no dense SVD of the N x p Jacobian per iteration
 _START_SAMPLES = 3000  # starts of the Stribeck fit use a decimated copy beyond this
 _COND_LIMIT = 1e8  # condition number of the normalised weighted Jacobian beyond: rank-deficient
-
-
-class IdentificationError(TdcacError, ValueError):
-    """The data cannot determine a parameter: ``parameter`` names it, ``reason`` says why."""
-
-    def __init__(self, parameter: str, reason: str) -> None:
-        self.parameter, self.reason = parameter, reason
-        super().__init__(f"cannot identify {parameter}: {reason}")
 
 
 @dataclass(frozen=True)
@@ -195,7 +188,7 @@ def identify(data: FrictionData | Sequence[FrictionData], model: str, *, fourier
     sliding = [np.abs(d.v) >= th for d, th in zip(fit_data, thresholds)]
     masks = [np.ones(len(d.t), bool) for d in fit_data] if spec.dynamic else sliding
     bias = Bias.of(fourier, fit_data)
-    _precheck(model, fit_data, sliding, thresholds, bias)
+    precheck(model, fit_data, sliding, thresholds, bias)
     prob = _Problem(model, fit_data, bias, masks)
     x, bounds = _solve(prob, fit_data, sliding, thresholds)
     params = from_internal(model, x, bias)
@@ -205,14 +198,14 @@ def identify(data: FrictionData | Sequence[FrictionData], model: str, *, fourier
                                   f"{-x[1]:.3g} for v < 0): the torque data carry a sign error "
                                   f"or a bias larger than the friction")
     if model == "stribeck":
-        _check_stribeck(params, fit_data, sliding)
+        check_stribeck(params, fit_data, sliding)
     if model == "lugre" and x[0] >= bounds[1][0] - 1e-6:
         raise IdentificationError("sigma0", f"the fit runs to the stiffest bristles the bound "
                                   f"allows (sigma0 = {params['sigma0']:.3g}): the data show no "
                                   f"pre-sliding displacement, so LuGre reduces to its static "
                                   f"curve; fit stribeck")
     stderr = _stderr(prob, x, bounds)
-    _check_shape(model, params, stderr)
+    check_shape(model, params, stderr)
     excluded = 0 if spec.dynamic else int(sum((~s).sum() for s in sliding))
     ident = Identification(model, params, stderr, [], [], bias, excluded, joint,
                            [d.name for d in fit_data])
@@ -258,31 +251,6 @@ def _file_fit(ident: Identification, d: FrictionData, v_stick: float) -> FileFit
     r = ident.predict(d) - d.tau
     slide = np.abs(d.v) >= v_stick
     return FileFit(d.name, len(r), _rms(r), int((~slide).sum()), _rms(r[slide]), v_stick)
-
-
-def _precheck(model: str, data: list[FrictionData], sliding: list[np.ndarray],
-              thresholds: list[float], bias: Bias) -> None:
-    """The parameters that too little motion leaves undetermined, named before fitting."""
-    v = np.concatenate([d.v[s] for d, s in zip(data, sliding)])
-    th = f"{min(thresholds):.3g}" if len(set(thresholds)) == 1 else \
-        f"{min(thresholds):.3g}..{max(thresholds):.3g}"
-    n_pos, n_neg = int((v > 0).sum()), int((v < 0).sum())
-    if model == "lugre":
-        if n_pos + n_neg < MIN_SLIDING:
-            raise IdentificationError("coulomb", f"only {n_pos + n_neg} samples slide "
-                                      f"(|v| >= {th}); at least {MIN_SLIDING} are needed")
-    else:
-        for name, count, sign in (("coulomb", n_pos, ">"), ("coulomb_negative", n_neg, "<")):
-            if count < MIN_SLIDING:
-                raise IdentificationError(name, f"only {count} sliding samples with v {sign} "
-                                          f"{'' if sign == '>' else '-'}{th} (the stick "
-                                          f"threshold); at least {MIN_SLIDING} are needed")
-    n_par = len(param_names(model, bias))
-    if len(v) < n_par + MIN_SLIDING:
-        raise IdentificationError(param_names(model, bias)[-1], f"{len(v)} sliding samples "
-                                  f"for {n_par} parameters")
-    if bias.terms and not np.ptp(np.concatenate([d.q for d in data])) > 0:
-        raise IdentificationError("fourier_cos1", "the position does not vary in the data")
 
 
 def _robust_scale(prob: _Problem, x: np.ndarray) -> float:
@@ -400,7 +368,7 @@ def _stderr(prob: _Problem, x: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]
     norms = np.linalg.norm(Jw, axis=0)
     for i, n in enumerate(names):
         if not norms[i] > 1e-12 * max(norms.max(), 1e-300):
-            raise IdentificationError(n, _no_effect(model, n, p0))
+            raise IdentificationError(n, no_effect(model, n, p0))
     A = Jw / norms
     _, s, vt = np.linalg.svd(A, full_matrices=False)
     if s[-1] < s[0] / _COND_LIMIT:
@@ -419,45 +387,3 @@ def _coordinate_scale(x: np.ndarray, i: int, name: str) -> float:
     """A typical size of coordinate i for its difference step (levels: the largest level)."""
     return 1.0 if name in ("sigma0", "stribeck_velocity", "stribeck_exponent") or i >= 6 \
         else max(float(np.abs(x[:3]).max()), 1e-12)
-
-
-def _no_effect(model: str, name: str, p: dict[str, float]) -> str:
-    if model == "stribeck" and name in ("stribeck_velocity", "stribeck_exponent") and \
-            p["static"] - max(p["coulomb"], p["coulomb_negative"]) <= 1e-9 * p["static"]:
-        return ("the data show no Stribeck dip (the fit has static = coulomb), so the "
-                "Stribeck curve has no effect; fit coulomb_viscous instead")
-    return "it has no effect on the predicted friction of these data"
-
-
-# the parameter that carries a model's extra physics; undetermined, the model is not supported
-# by the data (a 1-sigma interval reaching zero: no Stribeck dip, no pre-sliding)
-_SHAPE = {"stribeck": ("stribeck_exponent", "the shape of the Stribeck dip (the data show "
-                       "no clear dip); fit coulomb_viscous"),
-          "lugre": ("sigma0", "the bristle stiffness (the data show no pre-sliding "
-                    "displacement); fit stribeck or coulomb_viscous")}
-
-
-def _check_shape(model: str, params: dict[str, float], stderr: dict[str, float]) -> None:
-    if model not in _SHAPE:
-        return
-    name, what = _SHAPE[model]
-    if stderr[name] > abs(params[name]):
-        raise IdentificationError(name, f"standard error {stderr[name]:.3g} exceeds the "
-                                  f"value {params[name]:.3g}: the data do not determine "
-                                  f"{what}")
-
-
-def _check_stribeck(p: dict[str, float], data: list[FrictionData],
-                    sliding: list[np.ndarray]) -> None:
-    """The Coulomb levels are only seen where the Stribeck curve has decayed (to 5 %)."""
-    v = np.concatenate([d.v[s] for d, s in zip(data, sliding)])
-    vs, delta = p["stribeck_velocity"], p["stribeck_exponent"]
-    v_decayed = vs * np.log(20.0) ** (1.0 / delta)  # exp(-(v / vs)^delta) = 0.05
-    above = int((np.abs(v) > v_decayed).sum())
-    if above < MIN_SLIDING:
-        raise IdentificationError("coulomb", f"no motion above the Stribeck velocity: "
-                                  f"{above} samples have |v| > {v_decayed:.3g} (where the "
-                                  f"Stribeck curve has decayed to 5 %; v_s = {vs:.3g}, "
-                                  f"delta = {delta:.3g}, max |v| = {np.abs(v).max():.3g}); the "
-                                  f"Coulomb level cannot be told from the static level: record "
-                                  f"faster motion or fit coulomb_viscous")

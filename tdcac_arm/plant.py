@@ -143,7 +143,8 @@ class Plant:
         self.n = n
         if lugre is None and friction and isinstance(robot.friction, LuGre):
             lugre = replace(robot.friction, z=np.zeros(n))  # the robot's LuGre, own bristles
-        fr = robot.friction if friction and lugre is None else Friction.none(n)
+        fr = robot.friction if friction and lugre is None and isinstance(robot.friction, Friction) \
+            else Friction.none(n)
         if lugre is not None and lugre.z.shape != (n,):
             raise ConfigError("lugre", lugre.z.shape, f"parameters for {n} joints are needed")
         self.friction = fr
@@ -281,7 +282,8 @@ class Plant:
         work[WORK_SUM_FRICTION:] = 0.0  # the sums
         fast = stopped = at_stop = 0  # fast-path steps, frictionless LCP steps, steps at a stop
         moving: int = step_begin(tau, v, joint_params, work, varying)  # then 1, 0 or -1
-        f_bristle = bristle_sum = 0.0  # LuGre's bristle torque (last step, sum), N*m
+        f_bristle: Any = 0.0  # LuGre's bristle torque in the last step and summed, N*m
+        bristle_sum: Any = 0.0
         for _ in range(steps):
             if lugre is not None:
                 f_bristle = lugre.step(v, dt)

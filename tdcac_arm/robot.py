@@ -427,7 +427,7 @@ def _update_friction(current: Friction | LuGre, table: dict, n: int) -> Friction
                           "sigma2 as its viscous term and a Gaussian Stribeck curve)"
                           if model == "lugre" else "only with model = \"lugre\"")
     if model == "exact":
-        return (current if kind == "exact" else Friction.none(n)).replace(**table)
+        return (current if isinstance(current, Friction) else Friction.none(n)).replace(**table)
     base = current.to_dict() if model == kind else {}
     fields = {**base, **table}
     missing = [k for k in ("sigma0", "sigma1", "coulomb") if k not in fields]

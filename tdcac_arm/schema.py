@@ -408,7 +408,7 @@ def reference_markdown() -> str:
         "",
         "## Robot files (`robots/*.toml`)",
         "",
-        "Exactly one of `urdf` and `example_robot_data`. The `friction`, `sensor` and `actuator`",
+        "Exactly one of `urdf`, `mjcf` and `example_robot_data`. The `friction`, `sensor` and `actuator`",
         "tables are those of a scenario's `[robot]` table (which updates the robot file's values).",
         "",
         *_markdown(ROBOT_FILE_SCHEMA),

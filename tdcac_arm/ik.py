@@ -27,8 +27,8 @@ import pinocchio as pin
 
 from .errors import ConfigError, UnknownNameError
 
-__all__ = ["solve_pose", "solve_path", "PathSolution", "frame_id", "RESIDUAL_TOLERANCE",
-           "MIN_CONDITIONING"]
+__all__ = ["solve_pose", "solve_path", "PathSolution", "frame_id", "check_frame_can_follow",
+           "RESIDUAL_TOLERANCE", "MIN_CONDITIONING"]
 
 RESIDUAL_TOLERANCE = 1e-10  # m and rad: the Newton iteration stops below it
 ACCEPT_RESIDUAL = 1e-7      # m and rad: a sample whose residual stays above it is refused
@@ -44,6 +44,30 @@ def frame_id(robot: Any, frame: str) -> int:
         raise UnknownNameError(f"frame of robot {robot.name} (trajectory.frame)", str(frame),
                                [f.name for f in model.frames])
     return int(model.getFrameId(frame))
+
+
+def _jacobian(robot: Any, data: Any, q: np.ndarray, fid: int, rows: slice) -> np.ndarray:
+    """The frame Jacobian (LOCAL_WORLD_ALIGNED) rows ``rows`` as a 2-D array (6 x nv: Pinocchio
+    hands a one-column matrix back as a vector)."""
+    J = pin.computeFrameJacobian(robot.model, data, robot.configuration(q), fid,
+                                 pin.LOCAL_WORLD_ALIGNED)
+    return np.asarray(J, float).reshape(6, -1)[rows]
+
+
+def check_frame_can_follow(robot: Any, fid: int, frame: str, free: bool) -> None:
+    """ConfigError unless enough joints move ``frame`` for a path of it: 6 (position and
+    orientation) or, with ``free``, 3 (position only); a fixed frame (the base) has none."""
+    data = robot.model.createData()
+    J = _jacobian(robot, data, np.asarray(robot.home, float), fid, slice(0, 6))
+    moving = int((np.abs(J) > 1e-12).any(axis=0).sum())
+    need = 3 if free else 6
+    if moving < need:
+        what = ("no joint moves it" if moving == 0 else "only 1 joint moves it" if moving == 1
+                else f"only {moving} joints move it")
+        raise ConfigError("trajectory.frame", frame, f"a frame the robot can steer along a path: "
+                          f"{what}, and a path needs {need} (orientation "
+                          f"{'free: position' if free else 'held: position and orientation'})"
+                          + ("" if free else "; orientation = \"free\" needs 3"))
 
 
 def _error(data: Any, fid: int, p: np.ndarray, R: np.ndarray, rows: slice) -> np.ndarray:
@@ -68,8 +92,7 @@ def solve_pose(robot: Any, fid: int, p: np.ndarray, R: np.ndarray, q_seed: np.nd
         res = float(np.linalg.norm(e))
         if res < tolerance:
             break
-        J = pin.computeFrameJacobian(model, data, robot.configuration(q), fid,
-                                     pin.LOCAL_WORLD_ALIGNED)[rows]
+        J = _jacobian(robot, data, q, fid, rows)
         lam2 = 0.5 * res * res + 1e-12
         q = q + J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(J.shape[0]), e)
     return q, res, it
@@ -102,6 +125,7 @@ def solve_path(robot: Any, path: Any, step: float, *, q_home: np.ndarray | None 
     model = robot.model
     data = model.createData()
     fid = frame_id(robot, path.frame)
+    check_frame_can_follow(robot, fid, path.frame, path.orientation == "free")
     home = np.array(robot.home if q_home is None else q_home, float)
     pin.framesForwardKinematics(model, data, robot.configuration(home))
     M0 = data.oMf[fid]
@@ -119,10 +143,9 @@ def solve_path(robot: Any, path: Any, step: float, *, q_home: np.ndarray | None 
         pin.framesForwardKinematics(model, data, robot.configuration(q))
         e = _error(data, fid, x.p[k], x.R[k], slice(0, 6))
         ep, er = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
-        J = pin.computeFrameJacobian(model, data, robot.configuration(q), fid,
-                                     pin.LOCAL_WORLD_ALIGNED)[rows]
+        J = _jacobian(robot, data, q, fid, rows)
         sv = np.linalg.svd(J, compute_uv=False)
-        cond = float(sv[-1] / sv[0]) if len(sv) >= J.shape[0] else 0.0
+        cond = float(sv[-1] / sv[0]) if len(sv) >= J.shape[0] and sv[0] > 0 else 0.0
         if ep > ACCEPT_RESIDUAL or (not free and er > ACCEPT_RESIDUAL):
             # near a singularity Newton stalls too: say which, by the conditioning reached
             why = (f"the closest configuration found is singular (sigma_min / sigma_max = "

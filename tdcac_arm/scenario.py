@@ -63,11 +63,13 @@ SAMPLE_LIMITS = (  # the checks across keys, as documented in docs/scenarios.md
     "(80 bytes per joint and sample). Longer runs: `simulate(..., log_every=k)` from Python.",
     "`settle` is below `duration`; `sensor.delay` is below the number of samples.",
     "The trajectory's highest frequency (`frequency_hz`, a chirp's end frequency, 1 / the "
-    "shortest move of a quintic, waypoints or a path, a circle's turns per second) is below "
-    "the Nyquist frequency 1 / (2 `period`); the trajectory stays inside the joint limits; a "
-    "samples file covers the run (never extrapolated).",
+    "shortest move of a quintic, waypoints or a path, a circle's turns per second, 1 / (2 "
+    "`ramp`) of a ramp) is below the Nyquist frequency 1 / (2 `period`), for a path before its "
+    "inverse kinematics; the trajectory stays inside the joint limits; a samples file covers "
+    "the run (never extrapolated).",
     "A trajectory starting with a velocity (a `ramp = 0` sine, a file) is warned about with the "
-    "expected start-up transient when it exceeds 1e-6 rad or m.",
+    "expected start-up transient when it exceeds 1e-6 rad or m; a start-up `ramp` not shorter "
+    "than `duration` is warned about (the reference never reaches its amplitude).",
     f"Controller keys become file names (`result_<key>.npz`): they match `{IDENTIFIER}` (a "
     "letter or `_`, then letters, digits, `_` or `-`; at most 64 characters).",
 )
@@ -135,8 +137,9 @@ SCENARIO_SCHEMA = Schema("scenario", (
     Field("description", STRING, "free text, not used", allow_empty=True),
     Field("robot", NAME_OR_TABLE, "bundled or example-robot-data robot, a .urdf/.toml path, or "
           "a table", required=True, table=_ROBOT_TABLE),
-    Field("trajectory", NAME_OR_TABLE, "a name in trajectories/, a .toml path, or an inline "
-          "table with `type`", required=True, table=TRAJECTORY_SCHEMA),
+    Field("trajectory", NAME_OR_TABLE, "a name in trajectories/, a .toml path (relative to "
+          "the scenario file, else to the current folder), or an inline table with `type`",
+          required=True, table=TRAJECTORY_SCHEMA),
     Field("controllers", TABLES, "[controllers.<key>] tables of gains; keys become file names",
           required=True, pattern=IDENTIFIER, table=CONTROLLER_SCHEMA),
     Field("duration", NUMBER, "simulated time, a whole number of periods", "s", default=10.0,
@@ -312,15 +315,16 @@ def scenario_from_dict(spec: dict, name: str = "scenario",
         field = str(exc.field) if top else f"robot.{exc.field}"
         raise type(exc)(field, exc.value, exc.allowed) from None
     robot = nominal.with_params(payload=get("payload"), payload_com=get("payload_com"))
-    tspec = s["trajectory"]
-    traj = (load_trajectory(tspec, robot.n, robot=robot) if isinstance(tspec, str)
-            else trajectory_from_dict(tspec, robot.n, robot=robot, base_dir=base_dir))
-    check_within_limits(traj, robot.lower, robot.upper, robot.joint_names)
-    ctls = s["controllers"]
     opts = SimOptions(period=get("period"), substeps=get("substeps"), seed=get("seed"),
                       error_bound=get("error_bound"), friction=get("friction"),
                       velocity_cutoff=get("velocity_cutoff"),
                       acceleration_cutoff=get("acceleration_cutoff"))
+    tspec = s["trajectory"]  # a path named in the file is relative to the file, as a samples file
+    traj = (load_trajectory(tspec, robot.n, robot=robot, base_dir=base_dir, period=opts.period)
+            if isinstance(tspec, str) else trajectory_from_dict(
+                tspec, robot.n, robot=robot, base_dir=base_dir, period=opts.period))
+    check_within_limits(traj, robot.lower, robot.upper, robot.joint_names)
+    ctls = s["controllers"]
     duration = float(get("duration"))
     explicit = s.get("settle")
     settle = 0.0 if explicit is None else float(explicit)
@@ -335,7 +339,22 @@ def scenario_from_dict(spec: dict, name: str = "scenario",
     if explicit is None:
         sc.settle, sc.settle_note = default_settle(list(gains.values()), duration)
     _warn_startup(traj, gains, robot)
+    _warn_long_ramp(traj, duration)
     return sc
+
+
+def _warn_long_ramp(traj: Trajectory, duration: float) -> None:
+    """A UserWarning when a start-up ramp lasts the whole run: the reference never reaches
+    the amplitude and frequency the file asks for (a default ramp of a very low frequency,
+    or a ramp longer than meant)."""
+    import warnings
+
+    ramp = getattr(traj, "ramp", None)
+    if isinstance(ramp, float) and ramp >= duration and getattr(traj, "task_space", None) is None:
+        warnings.warn(f"trajectory.ramp = {ramp:.4g} s is not shorter than the run ({duration:g} "
+                      "s): the reference is still being blended in from rest when the run ends, "
+                      "so it never reaches the amplitude asked for; set a shorter ramp (0: none) "
+                      "or a longer duration", UserWarning, stacklevel=3)
 
 
 def _imposes_error_dynamics(ctl: Controller) -> bool:

@@ -33,6 +33,7 @@ __all__ = ["ToolPathTrajectory", "tool_poses", "task_space_metrics", "INTERPOLAT
 DEFAULT_STEP = 0.01  # s, the first IK grid step tried
 INTERPOLATION_TOLERANCE = 1e-8  # m (and rad): FK of the interpolant vs the path at midpoints
 MIN_STEP = 1e-4  # s: a path needing a finer grid is refused
+MAX_NODES = 10**6  # IK grid nodes: ~10 min of Newton solves and ~0.3 GB; more is refused
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,7 @@ class ToolPathTrajectory(Trajectory):
     solution: PathSolution
     interpolation_error: float
     _poly: Any = field(repr=False, compare=False)
+    home_position: tuple[float, ...] | None = None  # m: the frame at the robot's home
 
     @classmethod
     def solve(cls, robot: Any, path: ToolPath, step: float | None = None) -> "ToolPathTrajectory":
@@ -60,15 +62,28 @@ class ToolPathTrajectory(Trajectory):
         h = min(h, path.duration / 2)
         fid = frame_id(robot, path.frame)
         while True:
+            nodes = np.ceil(path.duration / h) + 1
+            if nodes > MAX_NODES:  # before allocating: duration = 1e7 s would want 1e9 nodes
+                raise ConfigError("trajectory.duration", path.duration, f"a path the inverse "
+                                  f"kinematics can solve on a grid of {h:.3g} s in at most "
+                                  f"{MAX_NODES:.0e} nodes (this needs {nodes:.3g}; each costs "
+                                  "~0.5 ms): shorten the path or give a larger ik_step")
             sol = solve_path(robot, path, h)
             poly = BPoly.from_derivatives(sol.times, np.stack([sol.q, sol.qd, sol.qdd], axis=1))
             mid = 0.5 * (sol.times[1:] + sol.times[:-1])
             err = _path_error(robot, fid, path, mid, poly(mid))
             if err <= INTERPOLATION_TOLERANCE:
-                return cls(path, sol, err, poly)
-            if h / 2 < MIN_STEP:
-                raise ConfigError("trajectory.ik_step", step, f"a path smooth enough for a grid "
-                                  f"of {MIN_STEP:g} s (interpolation error {err:.3g} m there)")
+                home = tool_poses(robot, path.frame, np.asarray(robot.home, float))[0][0]
+                return cls(path, sol, err, poly, tuple(float(x) for x in home))
+            if h / 2 < MIN_STEP:  # the path, not the grid step, is the problem: say what is fast
+                kind = path.to_dict().get("type", "path")
+                raise ConfigError(f"trajectory ({kind}, frame {path.frame})", _timing(path),
+                                  f"a path slow enough for the inverse kinematics: even on a grid "
+                                  f"of {h:.3g} s the joint reference between the nodes is "
+                                  f"{err:.3g} m / rad off the path (tolerance "
+                                  f"{INTERPOLATION_TOLERANCE:g}); its highest frequency is "
+                                  f"{path.max_frequency_hz:.4g} Hz: lengthen duration or ramp, "
+                                  "or ask for fewer turns")
             h /= 2
 
     @property
@@ -90,6 +105,11 @@ class ToolPathTrajectory(Trajectory):
     def max_frequency_hz(self) -> float:
         """The path's highest frequency, Hz."""
         return self.path.max_frequency_hz
+
+    @property
+    def frequency_key(self) -> str:
+        """The path's key that sets :attr:`max_frequency_hz` (duration, ramp, turns, times)."""
+        return str(getattr(self.path, "frequency_key", "max_frequency_hz"))
 
     @property
     def ik_residual(self) -> dict:
@@ -115,8 +135,20 @@ class ToolPathTrajectory(Trajectory):
         return q, np.where(moving, qd, 0.0), np.where(moving, qdd, 0.0)
 
     def to_dict(self) -> dict:
-        """The path as in a trajectory file, plus ``ik`` (:attr:`ik_residual`)."""
-        return {**self.path.to_dict(), "ik": self.ik_residual}
+        """The path as in a trajectory file, a default ``center`` (circle) or ``start`` (line)
+        resolved to the frame's home position (so the record does not depend on the robot's
+        home), plus ``ik`` (:attr:`ik_residual`)."""
+        d = self.path.to_dict()
+        key = {"circle": "center", "line": "start"}.get(d.get("type", ""))
+        if key and key not in d and self.home_position is not None:
+            d[key] = list(self.home_position)
+        return {**d, "ik": self.ik_residual}
+
+
+def _timing(path: ToolPath) -> dict:
+    """The keys of ``path`` that set its speed (for messages)."""
+    d = path.to_dict()
+    return {k: d[k] for k in ("duration", "ramp", "turns", "radius", "times") if k in d}
 
 
 def _path_error(robot: Any, fid: int, path: ToolPath, t: np.ndarray, q: np.ndarray) -> float:
@@ -160,18 +192,28 @@ def task_space_metrics(result: Any, robot: Any, frame: str | None = None,
     frame = frame or meta.get("frame")
     if not frame:
         return None
+    if isinstance(settle, (bool, np.bool_)) or not isinstance(settle, (int, float, np.integer,
+                                                                      np.floating)) or not (
+            np.isfinite(settle) and settle >= 0):
+        raise ConfigError("settle", settle, "a finite number of seconds >= 0")
+    frame_id(robot, frame)  # UnknownNameError listing the robot's frames
+    for what in ("q", "q_ref"):
+        if np.shape(getattr(result, what)) != (len(result.t), robot.n):
+            raise ConfigError(f"result.{what} shape", list(np.shape(getattr(result, what))),
+                              f"({len(result.t)}, {robot.n}): a result of robot {robot.name}")
     keep = np.asarray(result.t) >= settle
     out: dict[str, Any] = {"frame": frame, "settle": float(settle), "samples": int(keep.sum())}
+    ik = {"ik": meta["ik"]} if isinstance(meta.get("ik"), dict) else {}  # whatever the run did
     if not keep.any():
         return {**out, "max_position_error_mm": None, "rms_position_error_mm": None,
-                "max_orientation_error_mrad": None, "null_reason": f"no sample after {settle:g} s"}
+                "max_orientation_error_mrad": None, "null_reason": f"no sample after {settle:g} s"
+                + (" (the run diverged before)" if getattr(result, "diverged", None) else ""),
+                **ik}
     P, R = tool_poses(robot, frame, np.asarray(result.q)[keep])
     Pd, Rd = tool_poses(robot, frame, np.asarray(result.q_ref)[keep])
     d = np.linalg.norm(P - Pd, axis=1)
     rot = np.array([np.linalg.norm(pin.log3(Rd[k] @ R[k].T)) for k in range(len(R))])
     out.update(max_position_error_mm=float(d.max() * 1e3),
                rms_position_error_mm=float(np.sqrt(np.mean(d * d)) * 1e3),
-               max_orientation_error_mrad=float(rot.max() * 1e3))
-    if isinstance(meta.get("ik"), dict):
-        out["ik"] = meta["ik"]
+               max_orientation_error_mrad=float(rot.max() * 1e3), **ik)
     return out

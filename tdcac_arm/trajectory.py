@@ -21,6 +21,7 @@ from ._params import call_with_keywords, per_joint, positive_float
 from .errors import ConfigError, UnknownNameError
 from .io import load_toml
 from .references.base import Trajectory, smoothstep
+from .references.checks import check_below_nyquist, check_time_range, check_within_limits
 from .references.paths import ORIENTATIONS, Circle, Line, PoseWaypoints
 from .references.periodic import CHIRP_METHODS, Chirp, Sine
 from .references.samples import Samples
@@ -151,11 +152,14 @@ def _point3(name: str, doc: str, **kw: Any) -> Field:
 
 
 _RAMP = Field("ramp", NUMBER, "start-up ramp: the reference is blended in from rest over this "
-              "time (0: off); default: half a period of the starting frequency", "s", lo=0.0,
-              hi=_MAX_DURATION)
+              "time (0: off; else longer than one period: it counts as 1 / (2 ramp) Hz in the "
+              "Nyquist check); default: half a period of the starting frequency (a chirp's: "
+              "at most sweep_time, at least half a period of its highest frequency)", "s",
+              lo=0.0, hi=_MAX_DURATION)
 _PATH_RAMP = Field("ramp", NUMBER, "time over which the speed rises at the start and falls at "
-                   "the end (<= duration / 2); default: half a turn (circle), duration / 2 "
-                   "(line)", "s", lo=0.0, lo_open=True, hi=_MAX_DURATION)
+                   "the end (<= duration / 2; counts as 1 / (2 ramp) Hz in the Nyquist check); "
+                   "default: half a turn, at most duration / 2 (circle), duration / 2 (line)",
+                   "s", lo=0.0, lo_open=True, hi=_MAX_DURATION)
 _DURATION = Field("duration", NUMBER, "time of the move; longer than 2 periods", "s",
                   required=True, lo=0.0, lo_open=True, hi=_MAX_DURATION)
 _FRAME = Field("frame", STRING, "the robot frame that follows the path (e.g. tool0)",
@@ -210,8 +214,9 @@ TRAJECTORY_SCHEMA = Schema("trajectory", (
               "segment", default="quintic_spline", choices=INTERPOLATIONS),
     ),
     "samples": (
-        Field("file", STRING, "CSV (header row) or NPZ: time, <joint>, optional <joint>_vel, "
-              "<joint>_acc; relative to the TOML file naming it", required=True),
+        Field("file", STRING, "CSV (header row; .csv.gz: gzip-compressed) or NPZ: time, "
+              "<joint>, optional <joint>_vel, <joint>_acc, each column once; relative to the "
+              "TOML file naming it", required=True),
     ),
     "line": (
         _FRAME, _point3("end", "end position in the world frame", required=True),
@@ -249,7 +254,8 @@ _IK_CACHE: dict[str, Trajectory] = {}  # solved tool paths (immutable), per proc
 
 
 def _tool_path(path_of: Callable[[dict], Any]) -> Callable[..., Trajectory]:
-    def build(n: int, spec: dict, robot: Any, base_dir: Path | None) -> Trajectory:
+    def build(n: int, spec: dict, robot: Any, base_dir: Path | None,
+              period: float | None = None) -> Trajectory:
         if robot is None:
             raise ConfigError("trajectory.type", spec.get("frame"), "an end-effector path needs "
                               "the robot (trajectory_from_dict(..., robot=robot))")
@@ -263,7 +269,10 @@ def _tool_path(path_of: Callable[[dict], Any]) -> Callable[..., Trajectory]:
                          default=str)
         traj = _IK_CACHE.get(key)
         if traj is None:
-            traj = ToolPathTrajectory.solve(robot, path_of(spec), step)
+            path = path_of(spec)
+            if period is not None:  # a path too fast for the controller: refused before the IK
+                check_below_nyquist(path, period)
+            traj = ToolPathTrajectory.solve(robot, path, step)
             if len(_IK_CACHE) >= 16:
                 _IK_CACHE.pop(next(iter(_IK_CACHE)))
             _IK_CACHE[key] = traj
@@ -281,7 +290,8 @@ def _rows(field: str, values: list, k: int, width: int) -> np.ndarray:
     return np.asarray(values, float).reshape(k, width)
 
 
-def _samples(n: int, spec: dict, robot: Any, base_dir: Path | None) -> Trajectory:
+def _samples(n: int, spec: dict, robot: Any, base_dir: Path | None,
+             period: float | None = None) -> Trajectory:
     path = Path(spec["file"])
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
@@ -290,17 +300,19 @@ def _samples(n: int, spec: dict, robot: Any, base_dir: Path | None) -> Trajector
 
 
 def _keywords(cls: Any) -> Callable[..., Trajectory]:
-    def build(n: int, spec: dict, robot: Any, base_dir: Path | None) -> Trajectory:
+    def build(n: int, spec: dict, robot: Any, base_dir: Path | None,
+              period: float | None = None) -> Trajectory:
         return call_with_keywords(f"trajectory ({spec.get('type')})", cls.create, n,
                                   {k: v for k, v in spec.items() if k != "type"})
     return build
 
 
-# type -> builder(n, checked spec without "description", robot or None, folder of the file)
+# type -> builder(n, checked spec without "description", robot or None, folder of the file,
+# period=controller period or None: what can be checked before the work, e.g. the IK)
 KINDS: dict[str, Callable[..., Trajectory]] = {
     "decaying_sine": _keywords(DecayingSine), "quintic": _keywords(Quintic),
     "sine": _keywords(Sine), "chirp": _keywords(Chirp),
-    "waypoints": lambda n, s, r, b: Waypoints.create(
+    "waypoints": lambda n, s, r, b, period=None: Waypoints.create(
         n, s["times"], _rows("trajectory.positions", s["positions"], len(s["times"]), n),
         s.get("interpolation", "quintic_spline")),
     "samples": _samples,
@@ -314,17 +326,21 @@ KINDS: dict[str, Callable[..., Trajectory]] = {
 
 
 def trajectory_from_dict(spec: dict, n: int, *, robot: Any = None,
-                         base_dir: str | Path | None = None) -> Trajectory:
+                         base_dir: str | Path | None = None,
+                         period: float | None = None) -> Trajectory:
     """Build a trajectory for ``n`` joints from a dict with a ``type`` key, checked against
     :data:`TRAJECTORY_SCHEMA` first (ConfigError / UnknownNameError naming ``trajectory.<key>``).
 
     ``robot`` is needed by end-effector paths (inverse kinematics) and names the columns of a
     samples file (without it: q0, q1, ...); ``base_dir`` is where a relative ``file`` is found
-    (the folder of the TOML naming it; default: the current folder)."""
+    (the folder of the TOML naming it; default: the current folder). With ``period`` (the
+    controller period, s) an end-effector path is checked against the Nyquist frequency
+    before its inverse kinematics is solved (otherwise :func:`check_below_nyquist` later)."""
     n = _check_n(n)
     spec = validate(TRAJECTORY_SCHEMA, spec, "trajectory.")
     spec.pop("description", None)
-    return KINDS[spec["type"]](n, spec, robot, None if base_dir is None else Path(base_dir))
+    return KINDS[spec["type"]](n, spec, robot, None if base_dir is None else Path(base_dir),
+                               period=period)
 
 
 def _check_n(n: Any) -> int:
@@ -335,9 +351,12 @@ def _check_n(n: Any) -> int:
     return int(n)
 
 
-def load_trajectory(name: str | Path, n: int, *, robot: Any = None) -> Trajectory:
+def load_trajectory(name: str | Path, n: int, *, robot: Any = None,
+                    base_dir: str | Path | None = None, period: float | None = None) -> Trajectory:
     """A bundled trajectory by name (trajectories/<name>.toml) or a TOML path (a samples
-    ``file`` in it is relative to its folder); ``robot``: see :func:`trajectory_from_dict`."""
+    ``file`` in it is relative to its folder). A relative path is looked up in ``base_dir``
+    first (a scenario's folder: a scenario names it relative to itself), then in the current
+    folder; ``robot``, ``period``: see :func:`trajectory_from_dict`."""
     n = _check_n(n)
     s = check_field(Field("trajectory", STRING, "name or path"), str(name) if isinstance(
         name, Path) else name, "trajectory")
@@ -345,50 +364,11 @@ def load_trajectory(name: str | Path, n: int, *, robot: Any = None) -> Trajector
         path = data_dir("trajectories") / f"{s}.toml"
     elif s.endswith(".toml"):
         path = Path(s)
+        if not path.is_absolute() and base_dir is not None and (Path(base_dir) / path).is_file():
+            path = Path(base_dir) / path
     else:
         raise UnknownNameError("trajectory", s, bundled_names("trajectories"))
     spec = load_toml(path, "trajectory file")
     with file_integers():
         validate(TRAJECTORY_SCHEMA, spec, "trajectory.")
-    return trajectory_from_dict(spec, n, robot=robot, base_dir=path.parent)
-
-
-def check_time_range(traj: Any, duration: float, period: float) -> None:
-    """ConfigError if the run's last sample time, duration - period (s), is after the end of a
-    reference defined on a finite span (``time_range``: samples from a file)."""
-    span = getattr(traj, "time_range", None)
-    if span is None:
-        return
-    last = duration - period
-    if last > span[1] + 1e-9 * max(1.0, abs(span[1])):
-        raise ConfigError("duration", duration, f"at most {span[1] + period:.12g} s: the "
-                          f"reference is defined up to t = {span[1]:g} s only (never "
-                          "extrapolated; the last controller sample is at duration - period)")
-
-
-def check_below_nyquist(traj: Any, period: float) -> None:
-    """ConfigError unless the reference's ``max_frequency_hz`` is below the Nyquist frequency
-    1/(2 L) of the controller period ``period`` (L, s): above it the sampled reference aliases
-    (at f = 1/L every sample of a sine is the same while its velocity is not zero)."""
-    f = getattr(traj, "max_frequency_hz", None)
-    if f is None:
-        return
-    nyquist = 0.5 / period
-    if not f < nyquist:
-        key = getattr(traj, "frequency_key", "max_frequency_hz")
-        value = getattr(traj, key, f)
-        raise ConfigError(f"trajectory.{key}", value.tolist() if isinstance(value, np.ndarray)
-                          else value, f"the reference's highest frequency {f:g} Hz must be below "
-                          f"the Nyquist frequency 1/(2 L) = {nyquist:g} Hz of the controller "
-                          f"period L = {period:g} s")
-
-
-def check_within_limits(traj: Any, lower: np.ndarray, upper: np.ndarray, joint_names: list[str]) -> None:
-    """Raise ConfigError if the trajectory's range leaves the joint limits."""
-    if not hasattr(traj, "bounds"):
-        return
-    lo, hi = traj.bounds()
-    for i, name in enumerate(joint_names):
-        if lo[i] < lower[i] or hi[i] > upper[i]:
-            raise ConfigError(f"trajectory on joint {name}", [float(lo[i]), float(hi[i])],
-                              f"must stay inside the joint limits [{lower[i]:.4g}, {upper[i]:.4g}]")
+    return trajectory_from_dict(spec, n, robot=robot, base_dir=path.parent, period=period)

@@ -200,7 +200,7 @@ def test_samples_are_never_extrapolated_and_columns_are_checked(tmp_path):
     with pytest.raises(ConfigError, match="missing: d"):
         Samples.load(tmp_path / "log.csv", ["a", "b", "d"])
     (tmp_path / "bad.csv").write_text("time,a\n0,0\n0.1,x\n")
-    with pytest.raises(ConfigError, match="numbers below the header"):
+    with pytest.raises(ConfigError, match=r"row 2 \(line 3\), column a = 'x' is invalid: a number"):
         Samples.load(tmp_path / "bad.csv", ["a"])
     write_csv(tmp_path / "late.csv", t + 0.5, q, ["a", "b", "c"])
     with pytest.raises(ConfigError, match="first time"):
@@ -229,7 +229,7 @@ def test_startup_transient_is_v0_over_wn_e_when_critically_damped():
 def test_scenario_warns_of_a_startup_transient_only_without_a_ramp():
     from tdcac_arm.scenario import scenario_from_dict
 
-    base = {"robot": "linear_motor", "duration": 0.1, "controllers": {"tdc": {"mbar": 0.3}}}
+    base = {"robot": "linear_motor", "duration": 1.5, "controllers": {"tdc": {"mbar": 0.3}}}
     with pytest.warns(UserWarning, match=r"expected start-up transient about 1.16 mm"):
         scenario_from_dict({**base, "trajectory": {"type": "sine", "amplitude": 0.01,
                                                    "frequency_hz": 0.5, "ramp": 0}})

@@ -11,7 +11,9 @@ import numpy as np
 from ..errors import ConfigError
 
 __all__ = ["Trajectory", "smoothstep", "smoothstep_integral", "blend_in", "ramp_length",
-           "start_state"]
+           "ramp_frequency", "with_ramp_frequency", "start_state", "MAX_RAMP"]
+
+MAX_RAMP = 1e7  # s (~116 days): the longest ramp, also of a default one (1 / (2 f) for tiny f)
 
 
 class Trajectory(abc.ABC):
@@ -101,8 +103,8 @@ def blend_in(t: Any, T: float, ref: tuple[np.ndarray, np.ndarray, np.ndarray],
 def ramp_length(field: str, ramp: Any, start_frequency_hz: float) -> float:
     """The start-up ramp's length, s: ``ramp`` (>= 0; 0 turns it off) or, for None (the
     default), half a period of the reference's starting frequency, 1 / (2 f(0))."""
-    if ramp is None:
-        return 0.5 / float(start_frequency_hz)
+    if ramp is None:  # capped: a tiny frequency must not give a ramp whose square overflows
+        return min(0.5 / float(start_frequency_hz), MAX_RAMP)
     if isinstance(ramp, (bool, np.bool_)) or not isinstance(ramp, (int, float, np.floating,
                                                                     np.integer)):
         raise ConfigError(field, ramp, "a number of seconds >= 0 (0: no ramp), or absent for "
@@ -110,6 +112,23 @@ def ramp_length(field: str, ramp: Any, start_frequency_hz: float) -> float:
     if not (np.isfinite(ramp) and ramp >= 0):
         raise ConfigError(field, ramp, "a finite number of seconds >= 0 (0: no ramp)")
     return float(ramp)
+
+
+def ramp_frequency(ramp: float) -> float:
+    """The frequency a start-up ramp of ``ramp`` s counts as in the Nyquist check, Hz:
+    1 / (2 ramp), the smooth step being about half a period of a sine of that frequency
+    (so a default ramp, half a period of f, counts as f); 0 for no ramp."""
+    return 0.5 / ramp if ramp > 0 else 0.0
+
+
+def with_ramp_frequency(highest: float, ramp: float, key: str) -> tuple[float, str]:
+    """(highest frequency, key setting it): the reference's own ``highest`` (Hz, set by
+    ``key``) or its ramp's :func:`ramp_frequency` when that is higher (then key "ramp"); a
+    ramp counting as ``highest`` up to rounding leaves ``key``."""
+    fr = ramp_frequency(ramp)
+    if fr > highest * (1 + 1e-9):
+        return fr, "ramp"
+    return highest, key
 
 
 def start_state(traj: Any) -> tuple[np.ndarray, np.ndarray]:

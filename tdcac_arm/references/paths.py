@@ -18,7 +18,7 @@ import numpy as np
 
 from .._params import positive_float
 from ..errors import ConfigError
-from .base import ramp_length, smoothstep, smoothstep_integral
+from .base import ramp_length, smoothstep, smoothstep_integral, with_ramp_frequency
 
 __all__ = ["ToolPath", "Line", "Circle", "PoseWaypoints", "PoseSamples", "rest_to_rest",
            "rotation_exp", "ORIENTATIONS"]
@@ -138,8 +138,13 @@ class Line(ToolPath):
 
     @property
     def max_frequency_hz(self) -> float:
-        """1 / duration, Hz (as a quintic move)."""
-        return 1.0 / self.duration
+        """1 / duration, Hz (as a quintic move), or the ramp's 1 / (2 ramp) when higher."""
+        return with_ramp_frequency(1.0 / self.duration, self.ramp, "duration")[0]
+
+    @property
+    def frequency_key(self) -> str:
+        """The key that sets :attr:`max_frequency_hz`."""
+        return with_ramp_frequency(1.0 / self.duration, self.ramp, "duration")[1]
 
     def pose(self, t: np.ndarray, home_p: np.ndarray, home_R: np.ndarray) -> PoseSamples:
         a = home_p if self.start is None else self.start
@@ -172,10 +177,12 @@ class Circle(ToolPath):
     @classmethod
     def create(cls, frame: str, radius: Any, normal: Any, turns: Any, duration: Any,
                center: Any = None, ramp: Any = None, orientation: str = "hold") -> "Circle":
-        """Validated circle; ``ramp`` None: half a turn's time at the mean speed."""
+        """Validated circle; ``ramp`` None: half a turn's time at the mean speed, at most
+        duration / 2 (less than a turn)."""
         T = positive_float("trajectory.duration", duration)
         n_turns = positive_float("trajectory.turns", turns)
-        r = ramp_length("trajectory.ramp", ramp, n_turns / T)
+        r = (min(ramp_length("trajectory.ramp", None, n_turns / T), T / 2) if ramp is None
+             else ramp_length("trajectory.ramp", ramp, n_turns / T))
         if not 0 < r <= T / 2:
             raise ConfigError("trajectory.ramp", ramp, f"> 0 and <= duration / 2 = {T / 2:g} s "
                               "(the circle starts and ends at rest)")
@@ -194,8 +201,13 @@ class Circle(ToolPath):
 
     @property
     def max_frequency_hz(self) -> float:
-        """Turns per second at the constant speed, Hz."""
-        return self.turns / (self.duration - self.ramp)
+        """Turns per second at the constant speed, Hz, or the ramp's 1 / (2 ramp) when higher."""
+        return with_ramp_frequency(self.turns / (self.duration - self.ramp), self.ramp, "turns")[0]
+
+    @property
+    def frequency_key(self) -> str:
+        """The key that sets :attr:`max_frequency_hz`."""
+        return with_ramp_frequency(self.turns / (self.duration - self.ramp), self.ramp, "turns")[1]
 
     def pose(self, t: np.ndarray, home_p: np.ndarray, home_R: np.ndarray) -> PoseSamples:
         c = home_p if self.center is None else self.center
@@ -267,6 +279,8 @@ class PoseWaypoints(ToolPath):
     def max_frequency_hz(self) -> float:
         """1 / (shortest segment), Hz."""
         return float(1.0 / np.diff(self.times).min())
+
+    frequency_key = "times"  # the key that sets max_frequency_hz
 
     def pose(self, t: np.ndarray, home_p: np.ndarray, home_R: np.ndarray) -> PoseSamples:
         tc = np.clip(np.asarray(t, float), 0.0, self.duration)

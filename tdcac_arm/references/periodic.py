@@ -4,13 +4,13 @@ each with the start-up ramp of :func:`.base.blend_in` on by default."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
 from .._params import per_joint, positive_float
 from ..errors import ConfigError
-from .base import Trajectory, blend_in, ramp_length
+from .base import Trajectory, blend_in, ramp_length, with_ramp_frequency
 
 __all__ = ["Sine", "Chirp"]
 
@@ -32,7 +32,6 @@ class Sine(Trajectory):
     phase: np.ndarray
     offset: np.ndarray
     ramp: float
-    frequency_key: ClassVar[str] = "frequency_hz"
 
     @classmethod
     def create(cls, n: int, amplitude: Any, frequency_hz: Any, phase: Any = 0.0,
@@ -51,8 +50,14 @@ class Sine(Trajectory):
 
     @property
     def max_frequency_hz(self) -> float:
-        """The largest f over the joints, Hz."""
-        return float(self.frequency_hz.max())
+        """The largest f over the joints, Hz, or the ramp's 1 / (2 ramp) when higher (a ramp
+        shorter than a controller period would start the sine almost with a jump)."""
+        return with_ramp_frequency(float(self.frequency_hz.max()), self.ramp, "frequency_hz")[0]
+
+    @property
+    def frequency_key(self) -> str:
+        """The key that sets :attr:`max_frequency_hz` (named when the Nyquist check fails)."""
+        return with_ramp_frequency(float(self.frequency_hz.max()), self.ramp, "frequency_hz")[1]
 
     def raw(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The sine without the ramp, closed form."""
@@ -105,14 +110,14 @@ class Chirp(Trajectory):
     phase: np.ndarray
     offset: np.ndarray
     ramp: float
-    frequency_key: ClassVar[str] = "frequency_end_hz"
 
     @classmethod
     def create(cls, n: int, amplitude: Any, frequency_start_hz: Any, frequency_end_hz: Any,
                sweep_time: Any, method: str = "linear", phase: Any = 0.0, offset: Any = 0.0,
                ramp: Any = None) -> "Chirp":
         """Validated chirp for ``n`` joints. ``ramp`` None: half a period of the lowest start
-        frequency (at most ``sweep_time``)."""
+        frequency, at most ``sweep_time`` but at least half a period of the highest
+        frequency (a sweep shorter than that would start the chirp almost with a jump)."""
         f0 = per_joint("trajectory.frequency_start_hz", frequency_start_hz, n, min_value=0.0,
                        strict=True)
         f1 = per_joint("trajectory.frequency_end_hz", frequency_end_hz, n, min_value=0.0,
@@ -123,7 +128,8 @@ class Chirp(Trajectory):
         ramp_s = ramp_length("trajectory.ramp", ramp, float(f0.min()))
         return cls(per_joint("trajectory.amplitude", amplitude, n), f0, f1, T, method,
                    per_joint("trajectory.phase", phase, n), per_joint("trajectory.offset", offset, n),
-                   min(ramp_s, T) if ramp is None else ramp_s)
+                   min(ramp_s, max(T, 0.5 / float(max(f0.max(), f1.max()))))
+                   if ramp is None else ramp_s)
 
     @property
     def n(self) -> int:
@@ -131,14 +137,29 @@ class Chirp(Trajectory):
         return int(self.amplitude.shape[0])
 
     @property
+    def frequency_start_hz(self) -> np.ndarray:
+        """f0 per joint, Hz (named by the Nyquist check when it is the highest)."""
+        return self.f0
+
+    @property
     def frequency_end_hz(self) -> np.ndarray:
-        """f1 per joint, Hz (the key the Nyquist check names)."""
-        return np.maximum(self.f0, self.f1)
+        """f1 per joint, Hz (named by the Nyquist check when it is the highest)."""
+        return self.f1
+
+    def _highest(self) -> tuple[float, str]:
+        f0, f1 = float(self.f0.max()), float(self.f1.max())
+        key = "frequency_start_hz" if f0 > f1 else "frequency_end_hz"  # a downward sweep: f0
+        return with_ramp_frequency(max(f0, f1), self.ramp, key)
 
     @property
     def max_frequency_hz(self) -> float:
-        """The largest of f0 and f1 over the joints, Hz."""
-        return float(max(self.f0.max(), self.f1.max()))
+        """The largest of f0 and f1 over the joints, Hz, or the ramp's 1 / (2 ramp) when higher."""
+        return self._highest()[0]
+
+    @property
+    def frequency_key(self) -> str:
+        """The key that sets :attr:`max_frequency_hz` (named when the Nyquist check fails)."""
+        return self._highest()[1]
 
     def frequency(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(phi(t), f(t), df/dt): the phase without ``phase`` (rad), the instantaneous

@@ -12,9 +12,11 @@ extrapolated: a time outside the file's span is refused.
 from __future__ import annotations
 
 import csv
+import gzip
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, NoReturn, Sequence
 
 import numpy as np
 
@@ -28,38 +30,89 @@ MAX_ROWS = 10**7  # a larger file is refused (it would take GBs as floats)
 
 
 def read_columns(path: Path) -> dict[str, np.ndarray]:
-    """The named columns of a CSV (header row, then numbers) or NPZ (1-D arrays) file."""
+    """The named columns of a CSV (header row, then numbers; ``.csv.gz``: gzip-compressed) or
+    NPZ (1-D arrays of real numbers) file; ConfigError naming the row and column of a bad
+    cell, a duplicated column name or an unreadable file."""
     if not path.is_file():
         raise ConfigError("trajectory.file", str(path), "an existing CSV or NPZ file")
     if path.suffix.lower() == ".npz":
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                cols = {k: np.asarray(z[k], float) for k in z.files}
-        except (OSError, ValueError) as exc:
-            raise ConfigError("trajectory.file", str(path), f"a readable NPZ file ({exc})") from None
-        bad = [k for k, v in cols.items() if v.ndim != 1]
-        if bad:
-            raise ConfigError(f"trajectory.file {path.name}: array {bad[0]}",
-                              list(cols[bad[0]].shape), "1-D arrays, one per column")
-        return cols
+        return _read_npz(path)
+    return _read_csv(path)
+
+
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
     try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            rows = list(csv.reader(line for line in fh if line.strip() and
-                                   not line.lstrip().startswith("#")))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError("trajectory.file", str(path), f"a readable UTF-8 CSV file ({exc})") from None
-    if len(rows) < 2 or len(rows) > MAX_ROWS:
+        z = np.load(path, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):  # a bare .npy array named .npz
+            raise ValueError("not an NPZ archive of named arrays (np.savez)")
+        with z:
+            raw = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        raise ConfigError("trajectory.file", str(path), f"a readable NPZ file ({exc})") from None
+    for k, v in raw.items():
+        if v.dtype.kind not in "fiu":  # complex would lose its imaginary part, text be parsed
+            raise ConfigError(f"trajectory.file {path.name}: array {k}", str(v.dtype),
+                              "real numbers (a float or integer array; not complex, boolean, "
+                              "text or objects)")
+        if v.ndim != 1:
+            raise ConfigError(f"trajectory.file {path.name}: array {k}", list(v.shape),
+                              "1-D arrays, one per column")
+    return {k: v.astype(float) for k, v in raw.items()}
+
+
+def _read_csv(path: Path) -> dict[str, np.ndarray]:
+    gz = path.suffix.lower() == ".gz"
+    try:
+        with (gzip.open(path, "rt", encoding="utf-8-sig", newline="") if gz else
+              open(path, newline="", encoding="utf-8-sig")) as fh:
+            lines: list[tuple[int, str]] = []
+            for i, line in enumerate(fh, 1):
+                if line.strip() and not line.lstrip().startswith("#"):
+                    lines.append((i, line))
+                    if len(lines) > MAX_ROWS + 1:  # stop reading: refused below
+                        break
+    except (OSError, EOFError, UnicodeDecodeError) as exc:
+        what = "gzip-compressed UTF-8 CSV" if gz else "UTF-8 CSV"
+        raise ConfigError("trajectory.file", str(path), f"a readable {what} file ({exc})") from None
+    if len(lines) < 2 or len(lines) > MAX_ROWS + 1:
         raise ConfigError("trajectory.file", str(path), f"a header row and 1 to {MAX_ROWS} rows")
-    head = [h.strip() for h in rows[0]]
-    try:
-        data = np.array([[float(x) for x in r] for r in rows[1:]], float)
-    except ValueError as exc:
-        raise ConfigError(f"trajectory.file {path.name}", str(exc), "numbers below the header "
-                          "row") from None
-    if data.ndim != 2 or data.shape[1] != len(head):
-        raise ConfigError(f"trajectory.file {path.name}", f"{len(head)} header names",
-                          "as many values in every row as names in the header")
+    head = [h.strip() for h in next(csv.reader([lines[0][1]]))]
+    sep = next((c for c in ";\t" if len(head) == 1 and c in head[0]), None)
+    if sep is not None:
+        raise ConfigError(f"trajectory.file {path.name}: header", head[0], "comma-separated "
+                          f"names (this header is separated by {sep!r})")
+    seen: set[str] = set()
+    for h in head:
+        if not h or h in seen:
+            raise ConfigError(f"trajectory.file {path.name}: header", h, "a name per column, "
+                              "each once (time, <joint>, <joint>_vel, <joint>_acc)")
+        seen.add(h)
+    body = [line for _, line in lines[1:]]
+    try:  # numpy's C parser: a 10^6-row log in about a second
+        data = np.loadtxt(body, delimiter=",", dtype=float, ndmin=2, comments=None,
+                          quotechar='"')
+    except ValueError:
+        data = None
+    if data is None or data.shape[1] != len(head):
+        _bad_cell(path, head, lines[1:])
     return {h: data[:, i] for i, h in enumerate(head)}
+
+
+def _bad_cell(path: Path, head: list[str], rows: list[tuple[int, str]]) -> NoReturn:
+    """The ConfigError for the first row of ``rows`` ((line, text)) that is not as many
+    numbers as ``head`` has names."""
+    for k, (line, text) in enumerate(rows, 1):
+        cells = next(csv.reader([text]))
+        where = f"trajectory.file {path.name}: row {k} (line {line})"
+        if len(cells) != len(head):
+            raise ConfigError(where, f"{len(cells)} values", f"{len(head)} comma-separated "
+                              f"values, as many as names in the header ({', '.join(head)})")
+        for name, cell in zip(head, cells):
+            try:
+                float(cell)
+            except ValueError:
+                raise ConfigError(f"{where}, column {name}", cell, "a number") from None
+    raise ConfigError(f"trajectory.file {path.name}", str(path), "numbers below the header row")
 
 
 def write_csv(path: str | Path, t: np.ndarray, q: np.ndarray, joint_names: Sequence[str],

@@ -40,10 +40,13 @@ def default_settle(gains: list[tuple[Any, Any]], duration: float) -> tuple[float
     """``settle`` when a scenario gives none: five time constants of the slowest error
     dynamics among ``gains`` ((K_P, K_D) per controller that has them), at most half the run;
     (value s, the sentence saying so). 0 with no such controller."""
-    taus = [time_constant(kp, kd) for kp, kd in gains]
-    taus = [t for t in taus if np.isfinite(t)]
+    all_taus = [time_constant(kp, kd) for kp, kd in gains]
+    taus = [t for t in all_taus if np.isfinite(t)]
     if not taus:
-        return 0.0, "settle = 0 s (default: no controller with K_P, K_D error dynamics)"
+        why = ("their K_P, K_D error dynamics do not decay (K_P = 0 or K_D = 0 on a joint), so "
+               "no settling time follows from them; set settle" if all_taus else
+               "no controller with K_P, K_D error dynamics")
+        return 0.0, f"settle = 0 s (default: {why})"
     tau = max(taus)
     value = min(SETTLE_TIME_CONSTANTS * tau, duration / 2)
     cap = " (capped at half the run)" if value < SETTLE_TIME_CONSTANTS * tau else ""

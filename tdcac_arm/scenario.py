@@ -164,6 +164,8 @@ SCENARIO_SCHEMA = Schema("scenario", (
               Field("animation", BOOLEAN, "animation.html", default=True),
               Field("csv", BOOLEAN, "metrics.csv", default=True)))),
     Field("friction", BOOLEAN, "false runs the plant without friction", default=True),
+    Field("joint_limits", BOOLEAN, "true: the joint limits are exact hard stops; false: the "
+          "joints may pass them (leaving them then counts as divergence)", default=True),
     Field("error_bound", NUMBER, "|error| beyond this on any joint counts as divergence",
           "rad or m", default=1.0, lo=0.0, lo_open=True),
     Field("tuning_target", NUMBER, 'Hsia margin aimed at by mbar = "auto"', default=0.9,
@@ -317,6 +319,7 @@ def scenario_from_dict(spec: dict, name: str = "scenario",
     robot = nominal.with_params(payload=get("payload"), payload_com=get("payload_com"))
     opts = SimOptions(period=get("period"), substeps=get("substeps"), seed=get("seed"),
                       error_bound=get("error_bound"), friction=get("friction"),
+                      joint_limits=get("joint_limits"),
                       velocity_cutoff=get("velocity_cutoff"),
                       acceleration_cutoff=get("acceleration_cutoff"))
     tspec = s["trajectory"]  # a path named in the file is relative to the file, as a samples file

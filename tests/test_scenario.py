@@ -175,3 +175,18 @@ def test_explicit_settle_is_kept_and_the_default_is_stated():
     assert sc.settle == 0.0 and sc.settle_note == ""
     sc = scenario_from_dict({**MOTOR, "duration": 2.0})
     assert sc.settle == pytest.approx(0.5) and "default" in sc.settle_note
+
+
+def test_scenario_joint_limits_key_switches_the_hard_stops():
+    """An unstable TDC (mbar far above the motor's inertia) drives the mover into its
+    +-0.15 m rail: with the default hard stops it stays on the rail, with
+    ``joint_limits = false`` it passes it and the run is a divergence."""
+    from helpers import MOTOR_SCENARIO
+
+    base = {**MOTOR_SCENARIO, "duration": 0.5, "error_bound": 10.0,
+            "controllers": {"tdc": {"mbar": 7.0}},
+            "robot": {"name": "linear_motor", "actuator": {"voltage_limit": float("inf")}}}
+    held = scenario_from_dict(base).run("tdc")
+    assert held.diverged is None and np.abs(held.q).max() <= 0.15
+    free = scenario_from_dict({**base, "joint_limits": False}).run("tdc")
+    assert free.diverged is not None and "joint limits" in free.diverged.reason

@@ -34,15 +34,20 @@ from tdcac_arm.identify_data import read_friction_log  # noqa: E402
 from tdcac_arm.identify_toml import replay  # noqa: E402
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "friction"
-PUBLISHED = {  # the data README: CV, Dahl, Stribeck, LuGre (None: diverged), N*m
-    "franka_case3_slow.csv.gz": (0.250, 0.233, 0.246, 0.280),
-    "franka_case3_middle.csv.gz": (0.386, 0.383, 0.381, 0.375),
-    "franka_case3_high.csv.gz": (0.403, 0.404, 0.428, None),
-    "fairino_S_slow.csv.gz": (1.970, 47.3, 1.920, 11.26),
-    "fairino_zhixian_slow.csv.gz": (1.959, 11.87, 1.920, 5.49),
-    "fairino_yuanhu_slow.csv.gz": (5.660, 8.62, 5.714, 8.78),
-    "fairino_luoxuan_slow.csv.gz": (6.059, 14.4, 6.059, 14.01),
-}
+
+
+def published_rms(readme: Path) -> dict[str, tuple[float | None, ...]]:
+    """The data README's table of the authors' RMS per file: CV, Dahl, Stribeck, LuGre in
+    N*m (None where it says "diverged"), read from its rows ``| file.csv.gz | ... |``."""
+    out: dict[str, tuple[float | None, ...]] = {}
+    for line in readme.read_text(encoding="utf-8").splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 7 and cells[0].endswith(".csv.gz"):
+            out[cells[0]] = tuple(None if c == "diverged" else float(c) for c in cells[3:])
+    return out
+
+
+PUBLISHED = published_rms(DATA / "README.md") if (DATA / "README.md").is_file() else {}
 MODELS = ("coulomb_viscous", "stribeck", "lugre", "auto")
 FRANKA = ("franka_case3_slow.csv.gz", "franka_case3_middle.csv.gz", "franka_case3_high.csv.gz")
 

@@ -9,6 +9,7 @@ and evaluated on every row of the full file, as the README computes its RMS. The
 fits, the out-of-sample table and the figures: studies/identify_real.py and
 docs/identification.md."""
 
+import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -18,17 +19,11 @@ from tdcac_arm.identify import identify
 from tdcac_arm.identify_data import read_friction_log
 from tdcac_arm.identify_toml import replay
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "friction"
-# the README's table: CV, Dahl, Stribeck, LuGre (None: diverged), N*m
-PUBLISHED = {
-    "franka_case3_slow.csv.gz": (0.250, 0.233, 0.246, 0.280),
-    "franka_case3_middle.csv.gz": (0.386, 0.383, 0.381, 0.375),
-    "franka_case3_high.csv.gz": (0.403, 0.404, 0.428, None),
-    "fairino_S_slow.csv.gz": (1.970, 47.3, 1.920, 11.26),
-    "fairino_zhixian_slow.csv.gz": (1.959, 11.87, 1.920, 5.49),
-    "fairino_yuanhu_slow.csv.gz": (5.660, 8.62, 5.714, 8.78),
-    "fairino_luoxuan_slow.csv.gz": (6.059, 14.4, 6.059, 14.01),
-}
+_spec = importlib.util.spec_from_file_location(
+    "identify_real", Path(__file__).resolve().parents[1] / "studies" / "identify_real.py")
+_study = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_study)
+DATA, PUBLISHED = _study.DATA, _study.PUBLISHED  # the README's table of published RMS
 
 pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"no measured data in {DATA}")
 

@@ -15,8 +15,31 @@ from .base import Trajectory, blend_in, ramp_length, with_ramp_frequency
 __all__ = ["Sine", "Chirp"]
 
 
+class _Oscillation(Trajectory):
+    """offset + amplitude sin(angle(t) + phase), blended in over ``ramp`` s: what Sine and
+    Chirp share (each gives :meth:`raw`, its closed form without the ramp, and the fields
+    ``amplitude``, ``phase``, ``offset`` per joint and ``ramp``)."""
+
+    amplitude: np.ndarray
+    phase: np.ndarray
+    offset: np.ndarray
+    ramp: float
+
+    def raw(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def sample(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reference at time t (s); see :class:`Trajectory`."""
+        return blend_in(t, self.ramp, self.raw(t), self.offset + self.amplitude * np.sin(self.phase))
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Range reached over all time (the ramp blends between r(0) and r: inside it)."""
+        r = np.abs(self.amplitude) * 1.0001
+        return self.offset - r, self.offset + r
+
+
 @dataclass(frozen=True)
-class Sine(Trajectory):
+class Sine(_Oscillation):
     """q_d = offset + A sin(2 pi f t + phase) per joint, blended in over ``ramp`` s.
 
     Attributes:
@@ -67,15 +90,6 @@ class Sine(Trajectory):
         a = self.amplitude
         return self.offset + a * s, a * w * c, -a * w * w * s
 
-    def sample(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Reference at time t (s); see :class:`Trajectory`."""
-        return blend_in(t, self.ramp, self.raw(t), self.offset + self.amplitude * np.sin(self.phase))
-
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Range reached over all time (the ramp blends between r(0) and r: inside it)."""
-        r = np.abs(self.amplitude) * 1.0001
-        return self.offset - r, self.offset + r
-
     def to_dict(self) -> dict:
         """Plain data, as in a trajectory file (``ramp`` as used, s)."""
         return {"type": "sine", "amplitude": self.amplitude.tolist(),
@@ -87,7 +101,7 @@ CHIRP_METHODS = ("linear", "logarithmic")
 
 
 @dataclass(frozen=True)
-class Chirp(Trajectory):
+class Chirp(_Oscillation):
     """q_d = offset + A sin(phi(t) + phase), phi = 2 pi int_0^t f, with the instantaneous
     frequency f sweeping from f0 to f1 over ``sweep_time`` s: linearly, f = f0 + (f1 - f0) t / T,
     or logarithmically, f = f0 (f1 / f0)^(t / T); after T it stays f1 (phase continuous).
@@ -189,15 +203,6 @@ class Chirp(Trajectory):
         s, c = np.sin(arg), np.cos(arg)
         a, w = self.amplitude, 2 * np.pi * f
         return self.offset + a * s, a * w * c, a * (2 * np.pi * dfdt * c - w * w * s)
-
-    def sample(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Reference at time t (s); see :class:`Trajectory`."""
-        return blend_in(t, self.ramp, self.raw(t), self.offset + self.amplitude * np.sin(self.phase))
-
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Range reached over all time."""
-        r = np.abs(self.amplitude) * 1.0001
-        return self.offset - r, self.offset + r
 
     def to_dict(self) -> dict:
         """Plain data, as in a trajectory file (``ramp`` as used, s)."""

@@ -87,7 +87,13 @@ def call_with_keywords(field: str, fn: Any, n: int, kwargs: dict) -> Any:
     try:
         return fn(n, **kwargs)
     except TypeError as exc:
+        from .errors import close_matches, did_you_mean
+
         allowed = [p for p in inspect.signature(fn).parameters if p not in ("self", "cls", "n")]
         unknown = sorted(set(kwargs) - set(allowed))
-        raise ConfigError(field, unknown or sorted(kwargs),
-                          f"unknown or missing keys ({exc}); allowed: {', '.join(allowed)}") from None
+        if unknown:
+            raise ConfigError(f"{field}.{unknown[0]}", kwargs[unknown[0]],
+                              f"not a key of {field}; allowed: {', '.join(allowed)}"
+                              + did_you_mean(close_matches(unknown[0], allowed))) from None
+        raise ConfigError(field, sorted(kwargs),
+                          f"missing keys ({exc}); allowed: {', '.join(allowed)}") from None

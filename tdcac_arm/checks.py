@@ -28,13 +28,20 @@ from .errors import ConfigError, DivergenceError, ShapeError
 if TYPE_CHECKING:  # robot.py imports this module
     from .robot import Robot
 
-__all__ = ["check_physical", "check_joints", "coordinate_limits", "joint_array", "whole_periods", "check_reference_block",
+__all__ = ["MAX_MODEL_JOINTS", "MAX_CONTINUOUS_ANGLE", "check_physical", "check_joints",
+           "coordinate_limits", "joint_array", "whole_periods", "check_reference_block",
            "check_inside_limits", "left_limits", "limits_reason"]
 
 # Inertia checks allow this much relative slack: URDF values are printed with 4-6 digits, and
 # a rod or a lamina sits exactly on the triangle inequality's bound.
 _INERTIA_RTOL = 1e-4
 _PIVOT_RTOL = 1e-10  # mass-matrix pivot below this fraction of its diagonal: singular
+# Joint coordinates a loaded file may have: Pinocchio's Data holds second-order derivative
+# tensors of nv^3 entries (200: ~0.3 GB per Data; 1000: ~40 GB, killed by the OOM killer).
+MAX_MODEL_JOINTS = 200
+# A continuous joint's angle beyond this (rad, ~160,000 turns) has lost its meaning in float64
+# (its spacing there is 1e-10 rad; at 1e300 a plant step would not move it at all).
+MAX_CONTINUOUS_ANGLE = 1e6
 
 
 # Pinocchio joint types (shortname less "JointModel") the framework runs: one coordinate each;
@@ -52,6 +59,11 @@ def check_joints(model: pin.Model) -> None:
     for j in range(1, model.njoints):
         if model.joints[j].shortname().removeprefix("JointModel") not in _SUPPORTED:
             kind = joint_kind(model, j)
+            if kind == "composite":
+                raise ConfigError(f"joint {model.names[j]}", kind, "one joint per body: this "
+                                  "body has several (MJCF), which Pinocchio merges into one "
+                                  "composite joint the plant cannot run; give each joint its "
+                                  "own body")
             where = ("a floating root (a free joint on the world)" if model.parents[j] == 0
                      and kind == "free" else f"a {kind} joint inside the chain")
             raise ConfigError(f"joint {model.names[j]}", kind,
@@ -107,6 +119,14 @@ def check_physical(model: pin.Model, home: np.ndarray) -> None:
         if not np.isfinite(home[i]) or not lo <= home[i] <= hi:
             raise ConfigError(f"home on joint {names[j]}", float(home[i]),
                               f"a finite value inside the joint limits [{lo:.6g}, {hi:.6g}]")
+        if not abs(home[i]) <= MAX_CONTINUOUS_ANGLE:  # only a continuous joint gets here
+            raise ConfigError(f"home on joint {names[j]}", float(home[i]),
+                              f"a continuous joint's angle within +-{MAX_CONTINUOUS_ANGLE:g} rad")
+    armature = np.asarray(model.armature, float)
+    if not (np.isfinite(armature).all() and (armature >= 0).all()):
+        i = int(np.argmax(~(np.isfinite(armature) & (armature >= 0))))
+        raise ConfigError("armature", armature.tolist(), f"finite and >= 0 on every joint "
+                          f"(entry {i} is {armature[i]}), kg*m^2 or kg")
     for link, joint, params, slack in _link_inertias(model):
         _check_inertia(f"link {link} (joint {joint})", params, slack)
     _check_mass_matrix(model, _configuration(model, home), "home")
@@ -131,20 +151,24 @@ def _link_inertias(model: pin.Model) -> list[tuple[str, str, np.ndarray, np.ndar
     Dynamic parameters: [m, m c (3), I about the frame origin (xx, xy, yy, xz, yz, zz)].
     """
     frames = list(model.frames)
+    # one pass over the frames (a file with 3000 fixed links took seconds when searched
+    # once per joint and frame): each joint's frames, and each frame's first body child
+    first_body: dict[int, str] = {}
+    by_joint: dict[int, list[int]] = {}
+    for i, b in enumerate(frames):
+        by_joint.setdefault(b.parentJoint, []).append(i)
+        if b.type == pin.FrameType.BODY and b.parentFrame != i:
+            first_body.setdefault(b.parentFrame, b.name)
     out = []
     for j in range(model.njoints):
         joint = model.names[j]
         own, merged, slack = None, np.zeros(10), np.zeros(10)
-        for k, f in enumerate(frames):
-            if f.parentJoint != j:
-                continue
+        for k in by_joint.get(j, []):
+            f = frames[k]
             if f.type == pin.FrameType.JOINT:
-                own = next((b.name for b in frames if b.parentFrame == k
-                            and b.type == pin.FrameType.BODY), joint)
+                own = first_body.get(k, joint)
             if f.inertia.mass != 0 or f.inertia.inertia.any():
-                child = next((b.name for i, b in enumerate(frames) if b.parentFrame == k and i != k
-                              and b.type == pin.FrameType.BODY), f.name)
-                link = f.name if f.type == pin.FrameType.BODY else child
+                link = f.name if f.type == pin.FrameType.BODY else first_body.get(k, f.name)
                 out.append((link, joint, f.inertia.toDynamicParameters(), np.zeros(10)))
                 part = f.placement.act(f.inertia).toDynamicParameters()
                 merged += part

@@ -91,8 +91,14 @@ _LISTED_BY = {"robot": "robots", "scenario": "scenarios", "trajectory": "traject
 
 
 def close_matches(name: Any, valid: Iterable[str], n: int = 3) -> list[str]:
-    """Up to ``n`` valid names closest to ``name`` (difflib, best first)."""
-    return difflib.get_close_matches(str(name), list(dict.fromkeys(valid)), n=n, cutoff=0.6)
+    """Up to ``n`` valid names closest to ``name`` (difflib, best first; case is ignored,
+    so "UR5" finds "ur5")."""
+    names = list(dict.fromkeys(valid))
+    by_lower: dict[str, str] = {}
+    for v in names:
+        by_lower.setdefault(v.lower(), v)
+    found = difflib.get_close_matches(str(name).lower(), list(by_lower), n=n, cutoff=0.6)
+    return [by_lower[f] for f in found]
 
 
 def did_you_mean(suggestions: list[str]) -> str:

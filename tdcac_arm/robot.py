@@ -24,7 +24,7 @@ import pinocchio as pin
 
 from ._params import call_with_keywords, per_joint, positive_float
 from .actuators import Actuator
-from .errors import ConfigError, UnknownNameError
+from .errors import ConfigError, ShapeError, UnknownNameError
 from .friction import Friction, LuGre
 from .checks import check_physical, coordinate_limits, joint_array
 from .robot_loading import read_robot_file, resolve_robot
@@ -266,6 +266,9 @@ class Robot:
         of such models are bit-identical to passing ``q`` to Pinocchio directly.
         """
         model = self.model
+        if np.shape(q)[-1:] != (model.nv,):  # a wrong length would pass through silently
+            raise ShapeError("q shape", np.shape(q), f"expected (..., {model.nv}): one value "
+                             "per joint, rad or m")
         if model.nq == model.nv:
             return q
         q = np.asarray(q, dtype=float)

@@ -10,16 +10,18 @@ carries the tables.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import Any, Literal
 
 from ._data import bundled_names, data_dir
+from ._xml import missing_reason
 from .errors import ConfigError, FormatError, UnknownNameError
 from .io import load_toml
 from .mjcf import MJCF_SUFFIXES
-from .schema import (BOOLEAN, INTEGER, JOINTS, NUMBERS, STRING, STRINGS, TABLE, Field, Schema,
-                     check_field, file_integers, validate)
+from .schema import (BOOLEAN, INTEGER, JOINTS, NUMBERS, STRING, STRINGS, TABLE, Field,
+                     Schema, check_field, file_integers, validate)
 
 __all__ = ["bundled_robot_names", "example_robot_data_names", "listed_robot_names",
            "RobotSource", "resolve_robot", "RobotFile", "read_robot_file", "ROBOT_FILE_SCHEMA",
@@ -169,6 +171,8 @@ def resolve_robot(name: str | Path) -> RobotSource:
     as a URDF).
     Raises FormatError for a missing file and UnknownNameError for anything else.
     """
+    if not isinstance(name, (str, PurePath)):  # str(None) would be looked up as "None"
+        raise ConfigError("robot", name, "a robot name or path (a string)")
     s = str(name)
     if not s:
         raise ConfigError("robot", s, "a non-empty robot name or path")
@@ -179,9 +183,10 @@ def resolve_robot(name: str | Path) -> RobotSource:
     if s in erd:
         return RobotSource("example_robot_data", s)
     p = Path(s)
-    if s.endswith((".urdf", ".toml") + MJCF_SUFFIXES) or p.exists():
-        if not p.exists():
-            raise FormatError(f"robot file {s!r} does not exist")
+    if s.endswith((".urdf", ".toml") + MJCF_SUFFIXES) or os.path.lexists(p):
+        reason = missing_reason(p)
+        if reason is not None and reason != "is a directory":
+            raise FormatError(f"robot file {s!r} {reason}")
         return RobotSource("robot_file" if p.suffix == ".toml" else "mjcf"
                            if p.suffix.lower() in MJCF_SUFFIXES else "urdf", p)
     listed = listed_robot_names()  # did-you-mean over every name, the listing over arms

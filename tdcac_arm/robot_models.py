@@ -32,11 +32,12 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
-from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
 
+from ._xml import MAX_XML_BYTES, missing_reason, read_xml
+from .checks import MAX_MODEL_JOINTS, coordinate_limits
 from .errors import ConfigError, FormatError, UnknownNameError, shorten
 from .robot_loading import _HOME, _LOCKED, example_robot_data_names
 from .schema import check_field
@@ -107,10 +108,10 @@ def load_urdf(path: str | Path, package_dirs: Sequence[str | Path] = (),
     if str(path) == "":
         raise FormatError("URDF file path is empty: give a .urdf file")
     p = Path(path)
-    if p.is_dir():
-        raise FormatError(f"URDF file {str(p)!r} is a directory: give a .urdf file")
-    if not p.is_file():
-        raise FormatError(f"URDF file {str(p)!r} does not exist")
+    reason = missing_reason(p)
+    if reason is not None:
+        raise FormatError(f"URDF file {str(p)!r} {reason}"
+                          + (": give a .urdf file" if reason == "is a directory" else ""))
     followers = _check_urdf_tree(p)
     with _capture_stderr() as captured:
         try:
@@ -141,13 +142,29 @@ def load_mjcf(path: str | Path, locked_joints: Sequence[str] = (), home: Any = N
 
     _check_floating_option(floating_base)
     m = read_mjcf(path)
-    loaded = _prepare(m.model, m.visual, locked_joints, home,
-                      {"mjcf": str(Path(path).resolve())}, m.followers)
+    notes = list(m.notes)
+    if home is None and m.refs:  # MuJoCo starts at qpos0 = ref, not at 0
+        home = _ref_home(m.model, m.refs)
+        notes.append("default home: the joints' ref (MuJoCo's initial configuration qpos0), "
+                     "clipped into the limits")
+        loaded = _prepare(m.model, m.visual, locked_joints, home,
+                          {"mjcf": str(Path(path).resolve())}, m.followers, home_given=False)
+    else:
+        loaded = _prepare(m.model, m.visual, locked_joints, home,
+                          {"mjcf": str(Path(path).resolve())}, m.followers)
     full, red = m.model, loaded.model
+    springs = [jn for jn in m.springs if jn in list(red.names)]
+    if springs:  # a locked joint's spring does nothing
+        raise ConfigError(f"MJCF {Path(path).name}: joint {springs[0]} stiffness",
+                          m.springs[springs[0]], "0 or absent: a joint spring is not modelled "
+                          "(the plant has none); remove it, or lock the joint (locked_joints)")
     keep = [full.idx_vs[full.getJointId(red.names[j])] + k for j in range(1, red.njoints)
             for k in range(red.nvs[j])]
     table = {k: [v[i] for i in keep] for k, v in m.friction.items()}
-    return LoadedModel(loaded.model, loaded.home, loaded.visual, loaded.source, table)
+    source = loaded.source
+    if notes:
+        source = {**source, "notes": [*source.get("notes", []), *notes]}
+    return LoadedModel(loaded.model, loaded.home, loaded.visual, source, table)
 
 
 def load_example_robot_data(name: str, locked_joints: Sequence[str] = (),
@@ -214,9 +231,11 @@ def _check_urdf_tree(p: Path) -> dict[str, str]:
     axis of zero length. Returns ``{joint: joint it mimics}`` of the mimic joints (pinocchio
     would treat each as an independent joint)."""
     try:
-        root = ElementTree.parse(p).getroot()
-    except (ElementTree.ParseError, OSError, ValueError):
-        return {}  # the URDF parser reports it, with its own words
+        root = read_xml(p, "URDF file")
+    except FormatError:
+        if p.stat().st_size > MAX_XML_BYTES:
+            raise
+        return {}  # not XML: the URDF parser reports it, with its own words
     parents: dict[str, str] = {}
     followers: dict[str, str] = {}
     for joint in root.iter("joint"):
@@ -240,7 +259,12 @@ def _check_urdf_tree(p: Path) -> dict[str, str]:
                                   "a direction of non-zero length, e.g. \"0 0 1\"")
         mimic = joint.find("mimic")
         if mimic is not None and joint.get("type") != "fixed":
-            followers[name] = mimic.get("joint") or "?"
+            followers[name] = mimic.get("joint") or ""
+    names = {j.get("name") for j in root.iter("joint")}
+    for name, leader in followers.items():  # urdfdom accepts both
+        if leader not in names or leader == name:
+            raise ConfigError(f"joint {name} mimic joint", leader,
+                              "the name of another joint of the file (the joint it follows)")
     return followers
 
 
@@ -258,10 +282,27 @@ def _check_floating_option(floating_base: Any) -> None:
         raise ConfigError("floating_base", True, _FLOATING)
 
 
+def _ref_home(model: pin.Model, refs: dict[str, float]) -> list[float]:
+    """Home (one value per coordinate of the joints besides the floating roots) at the
+    joints' ``refs`` (rad or m), 0 elsewhere, clipped into the limits."""
+    roots = floating_roots(model)
+    lower, upper = coordinate_limits(model)
+    out = []
+    for j in range(1, model.njoints):
+        if j in roots:
+            continue
+        for k in range(model.nvs[j]):
+            iv = model.idx_vs[j] + k
+            value = refs.get(model.names[j], 0.0) if model.nvs[j] == 1 else 0.0
+            out.append(float(np.clip(value, lower[iv], upper[iv])))
+    return out
+
+
 def _prepare(model: pin.Model, visual: Callable[[pin.Model], pin.GeometryModel],
              locked_joints: Sequence[str], home: Any, source: dict,
-             followers: dict[str, str] | None = None) -> LoadedModel:
-    """Fix the floating roots, lock the mimic joints and ``locked_joints`` (module docstring)."""
+             followers: dict[str, str] | None = None, home_given: bool = True) -> LoadedModel:
+    """Fix the floating roots, lock the mimic joints and ``locked_joints`` (module docstring).
+    ``home_given``: False for a default home the loader made (not checked on locked joints)."""
     if home is not None:  # also reached from the Python API (Robot.from_urdf(home=...))
         check_field(_HOME, home, "home")
     check_field(_LOCKED, list(locked_joints) if isinstance(locked_joints, tuple) else locked_joints,
@@ -271,7 +312,13 @@ def _prepare(model: pin.Model, visual: Callable[[pin.Model], pin.GeometryModel],
     kept = [j for j in range(1, model.njoints) if j not in roots]
     if not kept:
         raise ConfigError("joints", [names[j] for j in roots], "the model has no joint besides "
-                          "its floating root: it is a free body, not an arm")
+                          "its floating root: it is a free body, not an arm" if roots else
+                          "the model has no joint (only fixed ones): nothing can move")
+    if model.nv > MAX_MODEL_JOINTS:  # before Pinocchio allocates any Data (nv^3 tensors)
+        raise ConfigError("joints", f"<{model.nv} joint coordinates>",
+                          f"at most {MAX_MODEL_JOINTS} in the file: Pinocchio's Data holds "
+                          "nv^3 second-derivative tensors (1000 joints: ~40 GB per Data); "
+                          "an arm has fewer than 20")
     coords = [iv for j in kept for iv in range(model.idx_vs[j], model.idx_vs[j] + model.nvs[j])]
     v = np.zeros(model.nv)
     if home is not None:
@@ -299,6 +346,14 @@ def _prepare(model: pin.Model, visual: Callable[[pin.Model], pin.GeometryModel],
         notes.append(f"joint {jn} mimics {(followers or {})[jn]}: locked at its home value "
                      f"{value} (the plant's forward dynamics cannot couple joints; lock the "
                      "joint it mimics too, or give its home, to choose the pose)")
+    lower, upper = coordinate_limits(model)
+    # a locked joint is frozen at the home it was given (Robot checks the moving joints')
+    for j in ids if home is not None and home_given else ():
+        for iv in range(model.idx_vs[j], model.idx_vs[j] + model.nvs[j]):
+            if not lower[iv] <= v[iv] <= upper[iv]:
+                raise ConfigError(f"home on locked joint {names[j]}", float(v[iv]),
+                                  f"a value inside the joint limits [{lower[iv]:.6g}, "
+                                  f"{upper[iv]:.6g}] (it is frozen there)")
     if len(ids) >= len(kept):
         raise ConfigError("locked_joints", list(locked_joints), "at least one joint must stay "
                           f"unlocked (the model has {len(kept)}"

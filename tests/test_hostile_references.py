@@ -126,7 +126,7 @@ def test_check_reference_names_what_a_user_class_gets_wrong():
             check_reference(_Still(to_dict=to_dict), 3, 0.3, 1e-3)
     with pytest.raises(ConfigError, match=r"\(_Still\).n = '3' is invalid: an integer"):
         check_reference(_Still(joints="3"), 3, 0.3, 1e-3)
-    with pytest.raises(ConfigError, match=r"\.n = 2 is invalid: 3, the robot's joints"):
+    with pytest.raises(ConfigError, match=r"\.n = 2 is invalid: 3: the robot has 3 joints"):
         check_reference(_Still(joints=2), 3, 0.3, 1e-3)
 
 

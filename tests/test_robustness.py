@@ -91,7 +91,7 @@ CASES = {
                        "not a tdcac_arm result"),
     "trajectory_joint_mismatch": (lambda t: simulate(Robot.load("linear_motor"), TDC(1, mbar=0.3),
                                                      DecayingSine.create(2, 0.01, 0.25), 0.1),
-                                  ConfigError, "trajectory joints"),
+                                  ConfigError, "trajectory (DecayingSine).n = 2 is invalid: 1: the robot has 1 joints"),
     "controller_joint_mismatch": (lambda t: simulate(Robot.load("linear_motor"), TDC(2, mbar=0.3),
                                                      load_trajectory("paper_decaying_sine", 1), 0.1),
                                   ConfigError, "controller joints"),

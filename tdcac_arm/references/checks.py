@@ -105,7 +105,7 @@ def check_reference(traj: Any, n: int, duration: float, period: float) -> None:
         raise ConfigError(f"trajectory ({name}).n", got if isinstance(got, (int, float, str))
                           else repr(got), f"an integer: the number of joints ({n})")
     if got != n:
-        raise ConfigError(f"trajectory ({name}).n", int(got), f"{n}, the robot's joints")
+        raise ConfigError(f"trajectory ({name}).n", int(got), f"{n}: the robot has {n} joints")
     to_dict = getattr(traj, "to_dict", None)
     if not callable(to_dict):
         raise ConfigError(f"trajectory ({name}).to_dict", "missing", "a method returning plain "

@@ -31,7 +31,8 @@ from .plant import MAX_HOLD_STEPS, Plant, hold_steps, joint_array
 from .result import summary_row
 from .robot import Robot
 from .sensors import Encoder
-from .simulation import SampledLoop, SimOptions, divergence_reason, limits_reason
+from .simulation import (SampledLoop, SimOptions, check_run_reference, divergence_reason,
+                         limits_reason)
 from .trajectory import Trajectory
 
 __all__ = ["BatchPlant", "stack_controllers", "simulate_batch"]
@@ -209,7 +210,7 @@ def simulate_batch(robot: Robot, controllers: Sequence[Controller], trajectory: 
     rows as :func:`tdcac_arm.result.summary_row` (max and RMS |e| per joint after
     ``settle`` s, rad or m; divergence)."""
     opts = options or SimOptions()
-    if robot.actuator.driven:
+    if getattr(robot.actuator, "driven", False):  # drive-train elements (tdcac_arm.drive)
         raise ConfigError("executor", "batch", "the batch executor has no drive-train elements "
                           "(actuator inductance, cogging); use the process executor")
     B, n = len(controllers), robot.n
@@ -217,6 +218,7 @@ def simulate_batch(robot: Robot, controllers: Sequence[Controller], trajectory: 
     steps = int(round(duration / L))
     if steps < 1:
         raise ConfigError("duration / L", (duration, L), "must give at least one sample")
+    check_run_reference(robot, trajectory, steps, L)  # simulate's checks of the reference
     ctl = stack_controllers(controllers)
     plant = BatchPlant(robot, L / sub, B, friction=opts.friction, threads=threads,
                        joint_limits=opts.joint_limits)

@@ -47,3 +47,30 @@ def test_batch_rejects_non_gain_params():
 
     with pytest.raises(ConfigError, match="batch executor"):
         sweep("paper_linear_motor", {"duration": [0.5]}, "tdcac", executor="batch")
+
+
+def test_simulate_batch_checks_the_reference_as_simulate_does():
+    """A reference outside the joint limits, or with the wrong joint count, is refused by
+    the batch executor before any run (it once ran and reported max |e| = 0)."""
+    from tdcac_arm import ConfigError, Robot
+    from tdcac_arm.batch import simulate_batch
+    from tdcac_arm.controllers import TDC
+    from tdcac_arm.trajectory import Trajectory
+
+    class Offset(Trajectory):
+        def __init__(self, n, value):
+            self._n, self.value = n, value
+
+        @property
+        def n(self):
+            return self._n
+
+        def sample(self, t):
+            q = np.zeros(np.shape(t)[:-1] + (self._n,)) + self.value
+            return q, 0 * q, 0 * q
+
+    ur5 = Robot.load("ur5")
+    with pytest.raises(ConfigError, match="inside the joint limits"):
+        simulate_batch(ur5, [TDC(6, mbar=1.0)] * 2, Offset(6, 10.0), 0.01)
+    with pytest.raises(ConfigError, match="6: the robot has 6 joints"):
+        simulate_batch(ur5, [TDC(6, mbar=1.0)] * 2, Offset(5, 0.0), 0.01)

@@ -12,19 +12,30 @@ so one vectorised type covers them all:
 
 The back-EMF term is a velocity damping, so the plant applies it implicitly
 together with viscous friction (stable at any step).
+
+Two optional drive-train elements (tdcac_arm.drive), off by default: a dc_motor's armature
+inductance (``inductance`` H > 0 makes the current a state, with an optional
+``current_limit`` A) and cogging / force ripple on any drive (``cogging_*``). A drive with
+either is stepped by :class:`tdcac_arm.drive.DrivenPlant`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from ._params import per_joint
+from .drive import Cogging, CurrentLoop, MotorElectrics
 from .errors import ConfigError
 
-__all__ = ["Actuator"]
+__all__ = ["Actuator", "COGGING_KEYS"]
+
+# the [actuator] keys of a ripple torque (tdcac_arm.drive.Cogging.create without the prefix)
+COGGING_KEYS = ("cogging_amplitude", "cogging_period", "cogging_phase", "cogging_harmonics",
+                "cogging_harmonic_phases")
+_ANY_DRIVE_KEYS = COGGING_KEYS + ("dead_time",)  # [actuator] keys of every drive type
 
 
 @dataclass(frozen=True)
@@ -38,6 +49,11 @@ class Actuator:
         limit: command saturation |u| <= limit, in command units (N*m, N or V).
         unit: command unit shown in reports.
         params: the parameters the drive was built from (for reports and metadata).
+        electrics: armature circuit with the current as a state, or None (algebraic motor).
+        cogging: position-periodic ripple torque, or None.
+        current_loop: the amplifier's PI current loop (current mode), or None.
+        dead_time: s, between the applied command and the drive (computation, PWM); a whole
+            number of plant steps, at most one controller period (0: none).
     """
 
     kind: str
@@ -46,6 +62,16 @@ class Actuator:
     limit: np.ndarray
     unit: str
     params: dict
+    electrics: MotorElectrics | None = None
+    cogging: Cogging | None = None
+    current_loop: CurrentLoop | None = None
+    dead_time: float = 0.0
+
+    @property
+    def driven(self) -> bool:
+        """Whether a drive-train element (electrics and a current loop, cogging, a dead time)
+        is on: the plant is then a :class:`tdcac_arm.drive.DrivenPlant`."""
+        return self.electrics is not None or self.cogging is not None or self.dead_time > 0
 
     @classmethod
     def torque(cls, n: int, limit: Any = np.inf, unit: str = "N*m") -> "Actuator":
@@ -56,8 +82,11 @@ class Actuator:
 
     @classmethod
     def dc_motor(cls, n: int, *, torque_constant: Any, resistance: Any, back_emf: Any,
-                 gear_ratio: Any = 1.0, voltage_limit: Any = np.inf) -> "Actuator":
-        """Voltage-driven DC motor: tau = N K_T / R (u - K_E N qdot), |u| <= voltage_limit.
+                 gear_ratio: Any = 1.0, voltage_limit: Any = np.inf, inductance: Any = None,
+                 current_limit: Any = None, current_loop_bandwidth: Any = None,
+                 current_loop_period: Any = None) -> "Actuator":
+        """Voltage-driven DC motor: tau = N K_T / R (u - K_E N qdot), |u| <= voltage_limit;
+        with ``inductance`` L > 0, L di/dt = u - R i - K_E N qdot and tau = N K_T i.
 
         Args:
             torque_constant: K_T, N*m/A (N/A for a linear motor).
@@ -65,6 +94,12 @@ class Actuator:
             back_emf: K_E, V*s/rad (V*s/m for a linear motor).
             gear_ratio: N (motor turns per joint turn), dimensionless.
             voltage_limit: u_max, V.
+            inductance: L, H (None or 0: no current state; tdcac_arm.drive.MotorElectrics).
+            current_limit: |i| <= i_max, A (needs inductance > 0; None: unlimited).
+            current_loop_bandwidth: w_c, rad/s: an amplifier in current mode,
+                i_ref = u / R under a PI loop (tdcac_arm.drive.CurrentLoop; needs inductance);
+                None: voltage mode.
+            current_loop_period: that loop's sample time, s (None: every plant step).
         """
         kt = per_joint("actuator.torque_constant", torque_constant, n, min_value=0.0, strict=True)
         r = per_joint("actuator.resistance", resistance, n, min_value=0.0, strict=True)
@@ -79,7 +114,47 @@ class Actuator:
         if not (np.isfinite(gain).all() and np.isfinite(damping).all()) or (gain <= 0).any():
             raise ConfigError("actuator", params, "N K_T / R and N^2 K_T K_E / R must be finite "
                               "and N K_T / R > 0 (a parameter is out of scale)")
-        return cls("dc_motor", gain, damping, lim, "V", params)
+        electrics = None
+        if inductance is not None or current_limit is not None:  # keys recorded only when set
+            electrics = MotorElectrics.create(
+                n, inductance=0.0 if inductance is None else inductance, resistance=r,
+                back_emf=gr * ke, torque_gain=gr * kt,
+                current_limit=np.inf if current_limit is None else current_limit)
+            params.update({k: getattr(electrics, k).tolist() for k, v in
+                           (("inductance", inductance), ("current_limit", current_limit))
+                           if v is not None})
+            electrics = electrics if electrics.active.any() else None
+        loop = None
+        if current_loop_bandwidth is not None or current_loop_period is not None:
+            if electrics is None or current_loop_bandwidth is None:
+                raise ConfigError("actuator.current_loop_bandwidth", current_loop_bandwidth,
+                                  "a bandwidth > 0, rad/s, with inductance > 0 (a current "
+                                  "loop needs the current as a state)")
+            period = 0.0 if current_loop_period is None else current_loop_period
+            loop = CurrentLoop.create(electrics, bandwidth=current_loop_bandwidth,
+                                      period=period, voltage_limit=lim)
+            params["current_loop_bandwidth"] = loop.bandwidth.tolist()
+            if current_loop_period is not None:
+                params["current_loop_period"] = loop.period
+        return cls("dc_motor", gain, damping, lim, "V", params, electrics, current_loop=loop)
+
+    def with_cogging(self, **spec: Any) -> "Actuator":
+        """This drive plus a ripple torque: :meth:`tdcac_arm.drive.Cogging.create`'s keywords
+        (amplitude N*m or N, period rad or m, phase rad, harmonics, harmonic_phases)."""
+        cog = Cogging.create(self.n, **spec)
+        params = {**self.params, **{f"cogging_{k}": np.asarray(v, float).tolist()
+                                    for k, v in spec.items()}}
+        return replace(self, params=params, cogging=cog if cog.amplitude.any() else None)
+
+    def with_dead_time(self, dead_time: Any) -> "Actuator":
+        """This drive with a dead time (s, >= 0) between the applied command and the drive."""
+        try:
+            value = float(dead_time)
+        except (TypeError, ValueError):
+            value = float("nan")
+        if not (np.isfinite(value) and value >= 0) or isinstance(dead_time, bool):
+            raise ConfigError("actuator.dead_time", dead_time, "a time >= 0, s")
+        return replace(self, params={**self.params, "dead_time": value}, dead_time=value)
 
     @classmethod
     def from_dict(cls, n: int, spec: dict, default_limit: np.ndarray) -> "Actuator":
@@ -88,19 +163,30 @@ class Actuator:
         kind = spec.pop("type", "torque")
         allowed = {"torque": {"limit", "unit"},
                    "dc_motor": {"torque_constant", "resistance", "back_emf", "gear_ratio",
-                                "voltage_limit"}}
+                                "voltage_limit", "inductance", "current_limit",
+                                "current_loop_bandwidth", "current_loop_period"}}
         if kind not in allowed:
             raise ConfigError("actuator.type", kind, "allowed: torque, dc_motor")
-        unknown = sorted(set(spec) - allowed[kind])
+        unknown = sorted(set(spec) - allowed[kind] - set(_ANY_DRIVE_KEYS))
         if unknown:
             raise ConfigError("actuator", unknown, f"unknown key(s) for a {kind} drive; "
-                              f"allowed: {', '.join(sorted(allowed[kind]))}")
+                              f"allowed: {', '.join(sorted(allowed[kind] | set(_ANY_DRIVE_KEYS)))}")
+        cogging = {k[len("cogging_"):]: spec.pop(k) for k in COGGING_KEYS if k in spec}
+        dead_time = spec.pop("dead_time", None)
         if kind == "torque":
-            return cls.torque(n, spec.get("limit", default_limit), spec.get("unit", "N*m"))
-        missing = sorted({"torque_constant", "resistance", "back_emf"} - set(spec))
-        if missing:
-            raise ConfigError("actuator", missing, "a dc_motor needs these keys")
-        return cls.dc_motor(n, **spec)
+            act = cls.torque(n, spec.get("limit", default_limit), spec.get("unit", "N*m"))
+        else:
+            missing = sorted({"torque_constant", "resistance", "back_emf"} - set(spec))
+            if missing:
+                raise ConfigError("actuator", missing, "a dc_motor needs these keys")
+            act = cls.dc_motor(n, **spec)
+        if cogging:
+            for key in ("amplitude", "period"):
+                if key not in cogging:
+                    raise ConfigError(f"actuator.cogging_{key}", None, "required with any "
+                                      "cogging_* key (amplitude N*m or N, period rad or m)")
+            act = act.with_cogging(**cogging)
+        return act if dead_time is None else act.with_dead_time(dead_time)
 
     @property
     def n(self) -> int:

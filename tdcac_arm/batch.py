@@ -210,7 +210,7 @@ def simulate_batch(robot: Robot, controllers: Sequence[Controller], trajectory: 
     rows as :func:`tdcac_arm.result.summary_row` (max and RMS |e| per joint after
     ``settle`` s, rad or m; divergence)."""
     opts = options or SimOptions()
-    if getattr(robot.actuator, "driven", False):  # drive-train elements (tdcac_arm.drive)
+    if robot.actuator.driven:
         raise ConfigError("executor", "batch", "the batch executor has no drive-train elements "
                           "(actuator inductance, cogging); use the process executor")
     B, n = len(controllers), robot.n

@@ -71,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     common(sp, "paper_out")
     sp.add_argument("--write-robot", action="store_true",
                     help="write the calibrated F_c into robots/linear_motor.toml (maintainers)")
+    sp.add_argument("--sensitivity", action="store_true",
+                    help="also the one-effect-at-a-time study of the TDCAC gap (a few minutes; "
+                         "paper.json \"sensitivity\")")
     sp.set_defaults(func=cmd_paper)
 
     sp = sub.add_parser("run", help="run a scenario and write results, plots and animation")

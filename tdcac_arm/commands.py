@@ -110,8 +110,10 @@ def cmd_paper(args: argparse.Namespace) -> int:
     (max |error| in mm, F_c in N, gamma in rad/s)."""
     from .paper import run_paper
 
-    r = run_paper(args.out, quiet=args.quiet or not stderr_is_terminal(),
-                  write_robot_toml=args.write_robot)
+    quiet = args.quiet or not stderr_is_terminal()
+    r = (run_paper(args.out, quiet=quiet, write_robot_toml=args.write_robot, sensitivity=True)
+         if getattr(args, "sensitivity", False) else
+         run_paper(args.out, quiet=quiet, write_robot_toml=args.write_robot))
     if args.json:
         print(_dumps({"tdc_max_error_mm": r.tdc_max_error_mm,
                       "tdcac_max_error_mm": r.tdcac_max_error_mm,

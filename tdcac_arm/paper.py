@@ -23,60 +23,72 @@ from __future__ import annotations
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
 from .controllers import TDC, TDCAC
 from .errors import TdcacError
 from .io import atomic_write_text
-from .paper_result import MM, GammaPoint, PaperResult, PaperSetup, Stability
+from .paper_result import MM, GammaPoint, PaperResult, PaperSetup, SensitivityPoint, Stability
 from .result import Result
 from .robot import Robot
 from .simulation import simulate
-from .trajectory import DecayingSine, load_trajectory
+from .trajectory import DecayingSine, Trajectory, load_trajectory
 
 __all__ = ["PaperSetup", "PaperResult", "GammaPoint", "Stability", "compute_paper", "run_paper",
            "calibrate_friction", "tdc_max_error", "impulse_response_closed_loop", "tde_errors",
+           "link_run",
            "write_calibrated_robot"]
 
 
-def _motor(setup: PaperSetup, coulomb: float | None = None) -> Robot:
+# a variant of the motor (one effect of the sensitivity study): (motor, F_c N) -> robot
+Variant = Callable[[Robot, float], Robot]
+
+
+def _motor(setup: PaperSetup, coulomb: float | None = None, variant: Variant | None = None
+           ) -> Robot:
     m = Robot.load(setup.robot)
-    return m if coulomb is None else m.with_params(friction={"coulomb": coulomb})
+    m = m if coulomb is None else m.with_params(friction={"coulomb": coulomb})
+    return m if variant is None else variant(m, float(m.friction.coulomb[0]))
 
 
-def _run(setup: PaperSetup, coulomb: float, gamma: float | None) -> Result:
+def _run(setup: PaperSetup, coulomb: float, gamma: float | None,
+         variant: Variant | None = None) -> Result:
     ctl = (TDC(1, mbar=setup.mbar, kp=setup.kp, kd=setup.kd) if gamma is None else
            TDCAC(1, mbar=setup.mbar, kp=setup.kp, kd=setup.kd, gamma=gamma))
-    return simulate(_motor(setup, coulomb), ctl, load_trajectory(setup.trajectory, 1),
+    return simulate(_motor(setup, coulomb, variant), ctl, load_trajectory(setup.trajectory, 1),
                     setup.duration, period=setup.period, substeps=setup.substeps,
                     on_divergence="return", error_bound=setup.error_bound)
 
 
-def tdc_max_error(setup: PaperSetup, coulomb: float) -> float:
-    """TDC's max |error| (m) on eq. 28 with Coulomb friction ``coulomb`` (N)."""
-    return float(np.abs(_run(setup, coulomb, None).error).max())
+def tdc_max_error(setup: PaperSetup, coulomb: float, variant: Variant | None = None) -> float:
+    """TDC's max |error| (m) on eq. 28 with Coulomb friction ``coulomb`` (N) on the motor
+    (or on ``variant(motor, coulomb)``); inf when the run leaves the error bound."""
+    r = _run(setup, coulomb, None, variant)
+    return float(np.abs(r.error).max()) if r.diverged is None else float("inf")
 
 
 def calibrate_friction(setup: PaperSetup, target: float | None = None,
                        bracket: tuple[float, float] | None = None, tol: float | None = None,
-                       progress: Callable[[], None] | None = None) -> tuple[float, float, int]:
+                       progress: Callable[[], None] | None = None,
+                       variant: Variant | None = None) -> tuple[float, float, int]:
     """F_c (N) with tdc_max_error = ``target`` (m; default Table 2's TDC), to ``tol``
-    relative, searched in ``bracket`` (N); defaults from ``setup``. Returns (F_c N,
-    error m, simulations)."""
+    relative, searched in ``bracket`` (N); defaults from ``setup``; ``variant`` as in
+    :func:`tdc_max_error`. Returns (F_c N, error m, simulations)."""
     target = setup.table2_tdc_mm / MM if target is None else target
     a, b = setup.bracket if bracket is None else bracket
     tol = setup.tol if tol is None else tol
-    fa, fb = tdc_max_error(setup, a) - target, tdc_max_error(setup, b) - target
+    fa = tdc_max_error(setup, a, variant) - target
+    fb = tdc_max_error(setup, b, variant) - target
     evals, side = 2, 0
-    if fa * fb > 0:
+    if not (np.isfinite(fa) and np.isfinite(fb)) or fa * fb > 0:  # or an end diverged
         raise TdcacError(f"calibration: TDC max error {target} m is not reached for F_c in "
                          f"{(a, b)} N")
     c, fc = a, fa
     for _ in range(40):
         c = (a * fb - b * fa) / (fb - fa)
-        fc = tdc_max_error(setup, c) - target
+        fc = tdc_max_error(setup, c, variant) - target
         evals += 1
         if progress:
             progress()
@@ -114,18 +126,32 @@ def _stability(setup: PaperSetup, gamma: float) -> Stability:
                      float(eq20_bound(motor, setup.period, gamma, 4)[0]), gamma, setup.mbar)
 
 
-def tde_errors(r: Result, setup: PaperSetup) -> tuple[np.ndarray, np.ndarray]:
+def tde_errors(r: Result, setup: PaperSetup, trajectory: Trajectory | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
     """eps = u + eps_hat - xddot (eq. 13 with the compensator) and eps_tilde = eps_hat - eps,
-    m/s^2 per sample, from the true logged velocities (xddot averaged over each period)."""
+    m/s^2 (rad/s^2) per sample, from the true logged velocities (xddot averaged over each
+    period); the reference is ``trajectory`` (default the setup's)."""
     L = setup.period
     e, edot = r.error[:-1, 0], (r.qdot_ref - r.qdot)[:-1, 0]
-    traj = load_trajectory(setup.trajectory, 1)
+    traj = load_trajectory(setup.trajectory, 1) if trajectory is None else trajectory
     qdd_d = traj.sample(r.t[:-1, None])[2][:, 0]
     u = qdd_d + setup.kd * edot + setup.kp * e
     xddot = np.diff(r.qdot[:, 0]) / L
     eps_hat = r.eps_hat[:-1, 0] if r.eps_hat is not None else np.zeros_like(u)
     eps = u + eps_hat - xddot
     return eps, eps_hat - eps
+
+
+def link_run(setup: PaperSetup) -> tuple[Result, tuple[np.ndarray, np.ndarray]]:
+    """Fig. 7 on the paper's own simulation plant (Fig. 5, robots/paper_link): TDCAC at
+    Table 1's per-sample gamma with the link's M_bar (setup.link_mbar, kg m^2) and
+    Table 1's K_D, K_P, L on eq. 28's shape at setup.link_amplitude rad; returns the run and
+    its (eps, eps_tilde), rad/s^2 per sample."""
+    ref = DecayingSine.create(1, setup.link_amplitude, setup.link_frequency_hz)
+    ctl = TDCAC(1, mbar=setup.link_mbar, kp=setup.kp, kd=setup.kd, gamma=setup.gamma_per_sample)
+    r = simulate(Robot.load(setup.link_robot), ctl, ref, setup.duration, period=setup.period,
+                 substeps=setup.substeps, on_divergence="return", error_bound=setup.error_bound)
+    return r, tde_errors(r, setup, ref)
 
 
 def impulse_response_closed_loop(gamma: float, setup: PaperSetup,
@@ -148,10 +174,12 @@ def impulse_response_closed_loop(gamma: float, setup: PaperSetup,
 
 
 def compute_paper(setup: PaperSetup | None = None, *, workers: int = 2,
-                  stage: Callable[[str], None] | None = None) -> PaperResult:
+                  stage: Callable[[str], None] | None = None,
+                  sensitivity: bool | dict[str, Sequence[float]] = False) -> PaperResult:
     """Calibrate, predict, sweep gamma (on ``workers`` processes), check stability and
-    compute the figures' data; ``stage(name)`` is called as each of the four stages starts.
-    Writes nothing."""
+    compute the figures' data; ``stage(name)`` is called as each of the four stages starts
+    (five with ``sensitivity``: True runs tdcac_arm.paper_sensitivity's default grid, a
+    dict {effect: values} that grid). Writes nothing."""
     setup = setup or PaperSetup()
     stage = stage or (lambda name: None)
     ref = load_trajectory(setup.trajectory, 1)
@@ -165,12 +193,26 @@ def compute_paper(setup: PaperSetup | None = None, *, workers: int = 2,
     stage("gamma sweep")
     gammas = [setup.gamma_table1, setup.gamma_per_sample] + setup.sweep_gammas
     with ProcessPoolExecutor(max_workers=workers) as pool:
+        link_job = pool.submit(link_run, setup)  # Fig. 7 on the link, beside the sweep
         points = list(pool.map(_sweep_point, [(setup, fc, g) for g in gammas]))
+        link, link_eps = link_job.result()
 
     stage("figure runs")
     tdc_run = _run(setup, fc, None)
     ac_run = _run(setup, fc, setup.gamma_per_sample)
     impulses = tuple((g, *impulse_response_closed_loop(g, setup)) for g in setup.impulse_gammas)
+
+    study: tuple[SensitivityPoint, ...] = ()
+    findings: tuple[dict, ...] = ()
+    if sensitivity is not False:
+        from .paper_sensitivity import compute_sensitivity, sensitivity_findings
+
+        stage("sensitivity")
+        grid = None if sensitivity is True else sensitivity
+        study = compute_sensitivity(setup, grid, workers=workers)
+        base = points[1]  # TDCAC at the per-sample gamma on the motor as bundled
+        baseline = SensitivityPoint("none", 0.0, "", tdc_err * MM, base.max_error_mm, fc)
+        findings = tuple(sensitivity_findings(study, setup.table2_tdcac_mm, baseline))
 
     stage("stability")
     return PaperResult(
@@ -181,17 +223,20 @@ def compute_paper(setup: PaperSetup | None = None, *, workers: int = 2,
         reference_amplitude_m=float(ref.amplitude[0]),
         reference_frequency_hz=float(ref.frequency_hz[0]),
         reversals=len(tdc_run.reversal_times()[0]), tdc_run=tdc_run, tdcac_run=ac_run,
-        tde_errors=tde_errors(ac_run, setup), impulse_responses=impulses)
+        tde_errors=tde_errors(ac_run, setup), impulse_responses=impulses,
+        sensitivity=study, sensitivity_findings=findings, link_run=link,
+        link_tde_errors=link_eps)
 
 
 PAPER_OUTPUTS = ("report.md", "paper.json", "*.png")  # what run_paper owns in its folder
 
 
 def run_paper(out: str | Path = "paper_out", *, quiet: bool = False, workers: int = 2,
-              write_robot_toml: bool = False, setup: PaperSetup | None = None) -> PaperResult:
-    """Compute (:func:`compute_paper`), then write DIR/report.md, DIR/paper.json and the
-    figures (PNG); with ``write_robot_toml`` also the calibrated F_c into the bundled
-    robot file. Returns the result, ``figures`` naming the files written.
+              write_robot_toml: bool = False, setup: PaperSetup | None = None,
+              sensitivity: bool | dict[str, Sequence[float]] = False) -> PaperResult:
+    """Compute (:func:`compute_paper`, ``sensitivity`` as there), then write DIR/report.md,
+    DIR/paper.json and the figures (PNG); with ``write_robot_toml`` also the calibrated F_c
+    into the bundled robot file. Returns the result, ``figures`` naming the files written.
 
     DIR is replaced as a whole (:func:`tdcac_arm.outdir.output_transaction`): it holds the
     complete old or the complete new set whatever interrupts the run, and is locked
@@ -205,7 +250,8 @@ def run_paper(out: str | Path = "paper_out", *, quiet: bool = False, workers: in
     from .viz.plots import save_figure
 
     with output_transaction(out, PAPER_OUTPUTS) as stage:
-        bar = tqdm(total=6, desc="paper", disable=quiet, unit="stage")
+        bar = tqdm(total=7 if sensitivity is not False else 6, desc="paper", disable=quiet,
+                   unit="stage")
         started: list[str] = []
 
         def stage_started(name: str) -> None:
@@ -215,7 +261,8 @@ def run_paper(out: str | Path = "paper_out", *, quiet: bool = False, workers: in
             bar.set_postfix_str(name)
 
         try:
-            result = compute_paper(setup, workers=workers, stage=stage_started)
+            result = compute_paper(setup, workers=workers, stage=stage_started,
+                                   sensitivity=sensitivity)
             stage_started("writing")
             figs = paper_figures(result)
             for name, fig in figs.items():

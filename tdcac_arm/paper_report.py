@@ -54,6 +54,11 @@ def _figure_notes(r: PaperResult) -> dict[str, str]:
         "fig8_error_dynamics.png":
             f"error for Delta_H = delta(t - 1), gamma = {gammas}, from\n"
             "  the implemented closed loop (Fig. 8).",
+        "fig7_power_spectra_link.png":
+            "the same spectra on the paper's own simulated plant, the 1-DOF link of\n"
+            "  Fig. 5 (robots/paper_link; TDCAC, same gamma).",
+        "sensitivity.png":
+            "TDCAC's max error per effect, F_c recalibrated on TDC each time.",
     }
 
 
@@ -149,7 +154,42 @@ it is reported, not tuned away.
   Note: eq. 20 as printed multiplies by rho (an inverse inertia), which is dimensionally
   inconsistent; dividing by rho gives back Hsia's alpha < 2 a at gamma = 0.
 
-## Figures
+{_sensitivity_section(r)}## Figures
 
 {figures}
+"""
+
+
+def _sensitivity_section(r: PaperResult) -> str:
+    """The sensitivity study's table and findings ("" without the study)."""
+    if not r.sensitivity:
+        return ""
+    t2 = _paper_mm(r.setup.table2_tdcac_mm)
+    rows = "\n".join(
+        f"| {p.effect} | {p.value:g} {p.unit} | {p.tdc_mm:.4f} | {_mm(p.tdcac_mm)} | "
+        f"{'-' if p.coulomb_N is None else f'{p.coulomb_N:.4f}'} |" for p in r.sensitivity)
+    lines = []
+    for f in r.sensitivity_findings:
+        worst = "none stable" if f["max_tdcac_mm"] is None else f"{f['max_tdcac_mm']:.4f} mm"
+        lo, hi = f["between"] or (None, None)
+        reach = (f"reaches {t2} mm between {lo:g} and {hi:g} {f['unit']} (at "
+                 f"{f['reaches_target_at']:.3g} by linear interpolation)"
+                 if f["reaches_target_at"] is not None else f"does not reach {t2} mm")
+        skipped = (f"; no F_c calibrates TDC at {', '.join(f'{v:g}' for v in f['uncalibrated_values'])}"
+                   f" {f['unit']}" if f["uncalibrated_values"] else "")
+        lines.append(f"- {f['effect']}: {reach} (largest on the grid {worst}){skipped}.")
+    findings = "\n".join(lines)
+    return f"""## Sensitivity: one effect at a time
+
+Each row adds one effect to the motor and recalibrates F_c so that TDC's max |error| is
+{_paper_mm(r.setup.table2_tdc_mm)} mm again (no F_c: the effect alone exceeds it; TDC's error
+at the bracket's low end is shown), then predicts TDCAC at gamma = {r.gamma_rad_s:g} rad/s.
+Without any effect the model predicts {_mm(r.tdcac_max_error_mm)} mm; the paper measured {t2} mm.
+
+| effect | value | TDC, mm | TDCAC, mm | F_c, N |
+|---|---|---|---|---|
+{rows}
+
+{findings}
+
 """

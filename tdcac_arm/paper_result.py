@@ -13,7 +13,7 @@ import numpy as np
 
 from .result import Result
 
-__all__ = ["PaperSetup", "PaperResult", "GammaPoint", "Stability"]
+__all__ = ["PaperSetup", "PaperResult", "GammaPoint", "Stability", "SensitivityPoint"]
 
 MM = 1e3  # mm per m
 # paper.json's "setup" predates the other PaperSetup fields; it keeps recording only these
@@ -41,6 +41,10 @@ class PaperSetup:
         sweep_range: first and last gamma of the log sweep, rad/s.
         sweep_points: number of sweep points.
         impulse_gammas: gammas of Fig. 8, rad/s.
+        link_robot: the paper's simulated 1-DOF link (Fig. 5), for Fig. 7 on it.
+        link_mbar: its M_bar, kg m^2 (0.1 of its 1.0 kg m^2, as Table 1's 0.105 a; assumed).
+        link_amplitude, link_frequency_hz: its reference, eq. 28's shape, rad and Hz
+            (assumed: the paper is silent).
     """
 
     mbar: float = 0.3
@@ -60,6 +64,10 @@ class PaperSetup:
     sweep_range: tuple[float, float] = (1.0, 3000.0)
     sweep_points: int = 12
     impulse_gammas: tuple[float, ...] = (10.0, 50.0, 100.0)
+    link_robot: str = "paper_link"
+    link_mbar: float = 0.1
+    link_amplitude: float = 0.5
+    link_frequency_hz: float = 0.25
 
     @property
     def gamma_per_sample(self) -> float:
@@ -86,6 +94,30 @@ class GammaPoint:
 
     def to_dict(self) -> dict[str, Any]:
         """The point as in paper.json."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class SensitivityPoint:
+    """One effect at one value with F_c recalibrated on TDC (tdcac_arm.paper_sensitivity).
+
+    Attributes:
+        effect: the effect's name; value: its value in ``unit``.
+        tdc_mm: TDC's max |error| at the recalibrated F_c (Table 2's 0.60 mm within the
+            calibration tolerance), mm; when no F_c calibrates, TDC's at the bracket's low end.
+        tdcac_mm: TDCAC's predicted max |error|, mm (None: unstable or not calibrated).
+        coulomb_N: the recalibrated F_c, N (None: the effect alone exceeds TDC's 0.60 mm).
+    """
+
+    effect: str
+    value: float
+    unit: str
+    tdc_mm: float
+    tdcac_mm: float | None
+    coulomb_N: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The point as in paper.json's "sensitivity"."""
         return asdict(self)
 
 
@@ -144,6 +176,11 @@ class PaperResult:
         tde_errors: eps and eps_tilde of the TDCAC run, m/s^2 per sample (Fig. 7).
         impulse_responses: (gamma rad/s, t s, error m) of the Fig. 8 loop per impulse gamma.
         figures: the figure files written with the result (names, empty until written).
+        sensitivity: the one-effect-at-a-time study (empty unless asked for).
+        sensitivity_findings: per effect, whether and where TDCAC reaches Table 2's value
+            (tdcac_arm.paper_sensitivity.sensitivity_findings; empty without the study).
+        link_run, link_tde_errors: TDCAC on the paper's 1-DOF link (Fig. 5) and its eps,
+            eps_tilde (rad/s^2 per sample) for Fig. 7 on that plant.
     """
 
     setup: PaperSetup
@@ -164,6 +201,11 @@ class PaperResult:
     impulse_responses: tuple[tuple[float, np.ndarray, np.ndarray], ...] = field(
         repr=False, compare=False)
     figures: tuple[str, ...] = ()
+    sensitivity: tuple[SensitivityPoint, ...] = ()
+    sensitivity_findings: tuple[dict[str, Any], ...] = ()
+    link_run: Result | None = field(default=None, repr=False, compare=False)
+    link_tde_errors: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False,
+                                                                   compare=False)
 
     @property
     def gamma_rad_s(self) -> float:
@@ -189,7 +231,7 @@ class PaperResult:
     def to_dict(self) -> dict[str, Any]:
         """paper.json's content (errors in mm, friction in N, gamma in rad/s)."""
         s = self.setup
-        return {
+        out = {
             "tdc_max_error_mm": self.tdc_max_error_mm,
             "tdcac_max_error_mm": self.tdcac_max_error_mm,
             "coulomb_friction_N": self.coulomb_friction_N,
@@ -205,3 +247,14 @@ class PaperResult:
             "figures": list(self.figures),
             "reading_that_reproduces_table2": self.reading_that_reproduces_table2,
         }
+        if self.link_run is not None:
+            s_ = self.setup
+            out["paper_link"] = {
+                "robot": s_.link_robot, "mbar_kg_m2": s_.link_mbar,
+                "reference_amplitude_rad": s_.link_amplitude,
+                "tdcac_max_error_mrad": float(np.abs(self.link_run.error).max()) * 1e3,
+                "diverged": self.link_run.diverged is not None}
+        if self.sensitivity:  # only with --sensitivity: the plain paper.json is unchanged
+            out["sensitivity"] = [p.to_dict() for p in self.sensitivity]
+            out["sensitivity_findings"] = list(self.sensitivity_findings)
+        return out

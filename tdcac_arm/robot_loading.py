@@ -20,7 +20,7 @@ from ._xml import missing_reason
 from .errors import ConfigError, FormatError, UnknownNameError
 from .io import load_toml
 from .mjcf import MJCF_SUFFIXES
-from .schema import (BOOLEAN, INTEGER, JOINTS, NUMBERS, STRING, STRINGS, TABLE, Field,
+from .schema import (BOOLEAN, INTEGER, JOINTS, NUMBER, NUMBERS, STRING, STRINGS, TABLE, Field,
                      Schema, check_field, file_integers, validate)
 
 __all__ = ["bundled_robot_names", "example_robot_data_names", "listed_robot_names",
@@ -82,6 +82,28 @@ ACTUATOR_SCHEMA = Schema("actuator", (
           lo_open=True),
     Field("voltage_limit", JOINTS, "[dc_motor] |u| <= voltage_limit", "V", default=float("inf"),
           lo=0.0, lo_open=True, allow_inf=True),
+    Field("inductance", JOINTS, "[dc_motor] armature inductance L: > 0 makes the current a "
+          "state, L di/dt = u - R i - K_E N qdot, tau = N K_T i (time constant L/R); 0 or "
+          "absent: the algebraic motor", "H", lo=0.0),
+    Field("current_limit", JOINTS, "[dc_motor] |i| <= current_limit (needs inductance > 0)",
+          "A", lo=0.0, lo_open=True, allow_inf=True),
+    _level("cogging_amplitude", "cogging / force ripple amplitude A of the fundamental, "
+           "tau_c = sum_h A r_h sin(2 pi h q / p + phase + phi_h); 0 or absent: none"),
+    Field("cogging_period", JOINTS, "ripple period p of the fundamental (required with "
+          "cogging_amplitude)", "rad or m", lo=0.0, lo_open=True),
+    Field("cogging_phase", JOINTS, "ripple phase", "rad", default=0.0),
+    Field("cogging_harmonics", NUMBERS, "relative amplitudes r_h of harmonics h = 1, 2, ... "
+          "(the same for every joint)", default=[1.0]),
+    Field("cogging_harmonic_phases", NUMBERS, "extra phases phi_h of the harmonics (one per "
+          "harmonic)", "rad"),
+    Field("current_loop_bandwidth", JOINTS, "[dc_motor] amplifier in current mode: PI loop "
+          "K_p = L w_c, K_i = R w_c on i_ref = u / R (needs inductance > 0); absent: voltage "
+          "mode", "rad/s", lo=0.0, lo_open=True),
+    Field("current_loop_period", NUMBER, "[dc_motor] the current loop's sample time, a whole "
+          "number of plant steps; 0: every plant step", "s", default=0.0, lo=0.0),
+    Field("dead_time", NUMBER, "delay between the applied command and the drive (computation, "
+          "PWM), a whole number of plant steps, at most one controller period", "s",
+          default=0.0, lo=0.0),
 ))
 _FILE_FRICTION = Schema("friction", FRICTION_SCHEMA.fields + (
     Field("source", STRING, "where the numbers come from (documentation only)",

@@ -11,7 +11,8 @@ Every controller period L, at t_k = k L:
 
 Logged per sample (arrays of shape (N, n)): the true state at t_k, the reference,
 the requested and the applied command, the joint torque applied by the drive
-(gain u - back-EMF, averaged over the period), the friction torque and the hard-stop
+(gain u - back-EMF, averaged over the period; with drive-train elements, the motor
+current's torque plus cogging, tdcac_arm.drive), the friction torque and the hard-stop
 torque (both averaged), and the controller's internal signals (H_hat, eps_hat).
 
 :func:`simulate` checks its input once, before the loop (the loop itself only adds what is
@@ -34,14 +35,16 @@ from .controllers.base import Controller, Observation
 from .errors import ConfigError, DivergenceError
 from .checks import (check_inside_limits, check_reference_block, left_limits, limits_reason,
                      whole_periods)
+from .drive import DrivenPlant
 from .plant import Plant, joint_array
 from .result import Result
 from .robot import Robot
 from .sensors import DifferenceEstimator, Encoder
-from .trajectory import Trajectory, check_below_nyquist, check_within_limits
+from .references.checks import check_reference
+from .trajectory import Trajectory, check_within_limits
 
-__all__ = ["simulate", "SimOptions", "SampledLoop", "options_with", "divergence_reason",
-           "limits_reason"]
+__all__ = ["simulate", "check_run_reference", "SimOptions", "SampledLoop", "options_with",
+           "divergence_reason", "limits_reason"]
 
 
 @dataclass(frozen=True)
@@ -204,7 +207,10 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
     if keep_bytes > 16 * 2**30:
         raise ConfigError("log_every", opts.log_every, f"the log would take {keep_bytes / 2**30:.0f} "
                           "GiB; raise log_every (decimated logging) for such a long run")
-    plant = Plant(robot, L / sub, friction=opts.friction, joint_limits=opts.joint_limits)
+    driven = robot.actuator.driven  # electrics or cogging: stepped by tdcac_arm.drive
+    plant: Any = (DrivenPlant(robot, L / sub, friction=opts.friction,
+                              joint_limits=opts.joint_limits) if driven else
+                  Plant(robot, L / sub, friction=opts.friction, joint_limits=opts.joint_limits))
     if q0 is None:
         q_start = joint_array("trajectory q_d(0)", trajectory.sample(0.0)[0], (n,), "rad or m")
     else:
@@ -213,7 +219,7 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
     plant.reset(q=q_start)
     act = robot.actuator
     state = plant.state
-    stop_sum = plant.held_stop_torque  # a view, refilled by each hold
+    stop_sum = plant.held_stop_torque  # a view, refilled by each hold (not for a DrivenPlant)
     w: Any = _first_disturbance(disturbance, n)
     loop = SampledLoop(robot, controller, trajectory, steps, opts, enc, state.q,
                        np.random.default_rng(opts.seed))
@@ -262,12 +268,17 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
             log["applied_command"][j] = u_app
             for name in controller.signal_names:
                 sig[name][j] = controller.signals[name]
-        fsum, vsum = plant._hold(tau, sub)  # checked once above: no per-sample cost
+        if driven:
+            fsum, vsum = plant.hold(u_app, sub, w)
+            stop_sum = plant.held_stop_torque
+        else:
+            fsum, vsum = plant._hold(tau, sub)  # checked once above: no per-sample cost
         if log_now:
             log["friction_torque"][j] = fsum / sub
             if plant.held_at_stop:
                 log["stop_torque"][j] = stop_sum / sub
-            log["applied_torque"][j] = act.torque_of(u_app, vsum / sub)
+            log["applied_torque"][j] = (plant.applied_torque if driven else
+                                        act.torque_of(u_app, vsum / sub))
             j += 1
         loop.u_prev = u_app
         if progress is not None and k % tick == 0:
@@ -316,21 +327,26 @@ def _check_run(robot: Robot, controller: Controller, trajectory: Trajectory, dur
     if progress is not None and not callable(progress):
         raise ConfigError("progress", type(progress).__name__, "a function of the fraction done")
     n = robot.n
-    if not (callable(getattr(trajectory, "sample", None)) and hasattr(trajectory, "n")
-            and callable(getattr(trajectory, "to_dict", None))):
-        raise ConfigError("trajectory", type(trajectory).__name__,
-                          "a Trajectory (n, sample(t), to_dict()), e.g. load_trajectory(name, n)")
-    if trajectory.n != n:
-        raise ConfigError("trajectory joints", trajectory.n, f"robot {robot.name} has {n} joints")
     if controller.n != n:
         raise ConfigError("controller joints", controller.n, f"robot {robot.name} has {n} joints")
     L = opts.period
     steps = whole_periods(duration, L)
-    check_below_nyquist(trajectory, L)
+    check_run_reference(robot, trajectory, steps, L)
+    return steps
+
+
+def check_run_reference(robot: Robot, trajectory: Trajectory, steps: int, L: float) -> None:
+    """The reference of a run of ``steps`` controller periods ``L`` (s), checked before it
+    (by :func:`simulate` and :func:`tdcac_arm.batch.simulate_batch` alike): the Trajectory
+    contract, joint count, Nyquist and time range
+    (:func:`tdcac_arm.references.checks.check_reference`), its samples finite and of shape
+    (n,), and inside the joint limits -- from its ``bounds()`` when it has one, otherwise by
+    sampling it at every controller time, in blocks."""
+    check_reference(trajectory, robot.n, steps * L, L)
     if hasattr(trajectory, "bounds"):
         check_reference_block(trajectory.sample(np.zeros((1, 1))), 1, robot, 0, L)
         check_within_limits(trajectory, robot.lower, robot.upper, robot.joint_names)
-        return steps
+        return
     for k in range(0, steps, _REF_BLOCK):  # the loop's own sample times and blocks
         count = min(_REF_BLOCK, steps - k)
         block = trajectory.sample((np.arange(k, k + count) * L)[:, None])
@@ -339,7 +355,6 @@ def _check_run(robot: Robot, controller: Controller, trajectory: Trajectory, dur
         if outside.any():
             r = int(np.argmax(outside))
             check_inside_limits(f"trajectory at t = {(k + r) * L:g} s", block[0][r], robot)
-    return steps
 
 
 

@@ -71,7 +71,7 @@ def test_bundled_motor_is_the_calibrated_one(paper_out):
 
 def test_figures_exist(paper_out):
     names = ["fig10_tracking_error.png", "fig4_compensator_magnitude.png",
-             "fig7_power_spectra.png", "fig8_error_dynamics.png"]
+             "fig7_power_spectra.png", "fig8_error_dynamics.png", "fig7_power_spectra_link.png"]
     for n in names:
         data = (paper_out / n).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
@@ -119,7 +119,8 @@ def test_result_is_frozen_and_is_paper_json(paper_run):
         r.coulomb_friction_N = 1.0
     assert json.loads(json.dumps(r.to_dict())) == json.loads((out / "paper.json").read_text())
     assert r.figures == ("fig10_tracking_error.png", "fig4_compensator_magnitude.png",
-                         "fig7_power_spectra.png", "fig8_error_dynamics.png")
+                         "fig7_power_spectra.png", "fig8_error_dynamics.png",
+                         "fig7_power_spectra_link.png")
     assert render_report(r) == (out / "report.md").read_text()
 
 

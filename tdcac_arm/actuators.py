@@ -17,6 +17,12 @@ Two optional drive-train elements (tdcac_arm.drive), off by default: a dc_motor'
 inductance (``inductance`` H > 0 makes the current a state, with an optional
 ``current_limit`` A) and cogging / force ripple on any drive (``cogging_*``). A drive with
 either is stepped by :class:`tdcac_arm.drive.DrivenPlant`.
+
+Gears (tdcac_arm.gears), off by default, on any drive: ``motor_inertia`` J_m > 0 on a joint
+puts a motor inertia behind a gear of ratio ``gear_ratio`` N (a dc_motor's own N; on a
+torque drive the key is allowed only with the gears) with stiffness, damping, backlash,
+motor-side friction and load-dependent friction. The drive torque (the command times the
+gain, link side) then acts on the motor and the link gets the coupling torque.
 """
 
 from __future__ import annotations
@@ -29,13 +35,14 @@ import numpy as np
 from ._params import per_joint
 from .drive import Cogging, CurrentLoop, MotorElectrics
 from .errors import ConfigError
+from .gears import GEAR_KEYS, Gears
 
-__all__ = ["Actuator", "COGGING_KEYS"]
+__all__ = ["Actuator", "COGGING_KEYS", "GEAR_KEYS"]
 
 # the [actuator] keys of a ripple torque (tdcac_arm.drive.Cogging.create without the prefix)
 COGGING_KEYS = ("cogging_amplitude", "cogging_period", "cogging_phase", "cogging_harmonics",
                 "cogging_harmonic_phases")
-_ANY_DRIVE_KEYS = COGGING_KEYS + ("dead_time",)  # [actuator] keys of every drive type
+_ANY_DRIVE_KEYS = COGGING_KEYS + GEAR_KEYS + ("dead_time",)  # [actuator] keys of every drive type
 
 
 @dataclass(frozen=True)
@@ -54,6 +61,7 @@ class Actuator:
         current_loop: the amplifier's PI current loop (current mode), or None.
         dead_time: s, between the applied command and the drive (computation, PWM); a whole
             number of plant steps, at most one controller period (0: none).
+        gears: motor inertia behind a flexible, backlashed gear (tdcac_arm.gears), or None.
     """
 
     kind: str
@@ -66,12 +74,14 @@ class Actuator:
     cogging: Cogging | None = None
     current_loop: CurrentLoop | None = None
     dead_time: float = 0.0
+    gears: Gears | None = None
 
     @property
     def driven(self) -> bool:
         """Whether a drive-train element (electrics and a current loop, cogging, a dead time)
         is on: the plant is then a :class:`tdcac_arm.drive.DrivenPlant`."""
-        return self.electrics is not None or self.cogging is not None or self.dead_time > 0
+        return (self.electrics is not None or self.cogging is not None or self.dead_time > 0
+                or self.gears is not None)
 
     @classmethod
     def torque(cls, n: int, limit: Any = np.inf, unit: str = "N*m") -> "Actuator":
@@ -156,6 +166,17 @@ class Actuator:
             raise ConfigError("actuator.dead_time", dead_time, "a time >= 0, s")
         return replace(self, params={**self.params, "dead_time": value}, dead_time=value)
 
+    def with_gears(self, **spec: Any) -> "Actuator":
+        """This drive with gears: :meth:`tdcac_arm.gears.Gears.create`'s keywords (gear_ratio
+        defaults to a dc_motor's N, else 1); None where no joint has motor_inertia > 0."""
+        spec = dict(spec)
+        ratio = spec.pop("gear_ratio", self.params.get("gear_ratio", 1.0))
+        g = Gears.create(self.n, gear_ratio=ratio, **spec)
+        params = {**self.params, **g.to_params()}
+        if self.kind != "dc_motor":
+            params["gear_ratio"] = g.ratio.tolist()
+        return replace(self, params=params, gears=g if g.active.any() else None)
+
     @classmethod
     def from_dict(cls, n: int, spec: dict, default_limit: np.ndarray) -> "Actuator":
         """Build from a robot TOML ``[actuator]`` table."""
@@ -167,11 +188,18 @@ class Actuator:
                                 "current_loop_bandwidth", "current_loop_period"}}
         if kind not in allowed:
             raise ConfigError("actuator.type", kind, "allowed: torque, dc_motor")
-        unknown = sorted(set(spec) - allowed[kind] - set(_ANY_DRIVE_KEYS))
+        unknown = sorted(set(spec) - allowed[kind] - set(_ANY_DRIVE_KEYS)
+                         - ({"gear_ratio"} if kind == "torque" else set()))
         if unknown:
             raise ConfigError("actuator", unknown, f"unknown key(s) for a {kind} drive; "
                               f"allowed: {', '.join(sorted(allowed[kind] | set(_ANY_DRIVE_KEYS)))}")
         cogging = {k[len("cogging_"):]: spec.pop(k) for k in COGGING_KEYS if k in spec}
+        gears = {k: spec.pop(k) for k in GEAR_KEYS if k in spec}
+        if kind == "torque" and "gear_ratio" in spec:
+            if "motor_inertia" not in gears:
+                raise ConfigError("actuator.gear_ratio", spec["gear_ratio"], "on a torque drive "
+                                  "only with motor_inertia (the gear model)")
+            gears["gear_ratio"] = spec.pop("gear_ratio")
         dead_time = spec.pop("dead_time", None)
         if kind == "torque":
             act = cls.torque(n, spec.get("limit", default_limit), spec.get("unit", "N*m"))
@@ -186,6 +214,11 @@ class Actuator:
                     raise ConfigError(f"actuator.cogging_{key}", None, "required with any "
                                       "cogging_* key (amplitude N*m or N, period rad or m)")
             act = act.with_cogging(**cogging)
+        if gears:
+            if "motor_inertia" not in gears:
+                raise ConfigError("actuator.motor_inertia", None, "required with any gear key "
+                                  f"({', '.join(sorted(gears))}): J_m, kg*m^2")
+            act = act.with_gears(**gears)
         return act if dead_time is None else act.with_dead_time(dead_time)
 
     @property

@@ -19,6 +19,8 @@ loop, dead time and cogging.
 * :class:`CurrentLoop` -- an amplifier in current mode: a sampled PI loop on the current.
 * a dead time (``Actuator.dead_time``): the drive acts on the previous command for the
   first whole plant steps of each hold (computation and PWM delay below one sample).
+* gears (:mod:`tdcac_arm.gears`): a motor inertia behind a flexible, backlashed gear, with
+  motor-side and load-dependent friction; the link gets the coupling torque.
 * :class:`DrivenPlant` -- a :class:`tdcac_arm.plant.Plant` stepped one step at a time with the
   torque these elements give; dry friction, stick and the stops stay the plant's exact LCP.
 
@@ -36,6 +38,7 @@ import numpy as np
 from ._jit import _compiled
 from ._params import per_joint
 from .errors import ConfigError
+from .gears import GearTrain
 
 __all__ = ["MotorElectrics", "CurrentLoop", "Cogging", "DrivenPlant"]
 
@@ -216,8 +219,8 @@ def _harmonic_list(field: str, value: Any, size: int | None) -> np.ndarray:
 
 
 class DrivenPlant:
-    """A plant whose drive torque comes from the motor electrics and cogging, one plant step
-    at a time (the joint's exact dry friction, stick and stops unchanged).
+    """A plant whose drive torque comes from the motor electrics, cogging and gears, one plant
+    step at a time (the joint's exact dry friction, stick and stops unchanged).
 
     Args:
         robot: the robot; its actuator's ``electrics`` / ``cogging`` are used.
@@ -233,9 +236,11 @@ class DrivenPlant:
         self.cogging: Cogging | None = act.cogging
         self._coil = (self.electrics.active if self.electrics is not None
                       else np.zeros(robot.n, bool))
-        # the back-EMF of a joint with a current state acts through that state, not as the
-        # plant's implicit damping
-        plain = replace(act, damping=np.where(self._coil, 0.0, act.damping))
+        geared = act.gears.active if act.gears is not None else np.zeros(robot.n, bool)
+        # the back-EMF of a joint with a current state acts through that state, and a geared
+        # joint's on its motor: not as the plant's implicit damping of the link
+        self._plain_damping = np.where(self._coil | geared, 0.0, act.damping)
+        plain = replace(act, damping=self._plain_damping)
         self.plant = Plant(robot.with_params(actuator=plain), dt, **plant_kw)
         self.actuator, self.dt = act, float(dt)
         if self.electrics is not None:  # the exact step's constants at this dt
@@ -259,7 +264,9 @@ class DrivenPlant:
             raise ConfigError("actuator.dead_time", act.dead_time,
                               f"a whole multiple of the plant step {self.dt:g} s")
         self._u_before = np.zeros(robot.n)  # the command applied before the current one
-        self._plain_damping = np.where(self._coil, 0.0, act.damping)
+        self.gears: GearTrain | None = (None if act.gears is None else GearTrain(
+            act.gears, self.plant, np.where(self._coil, 0.0, act.damping),
+            plant_kw.get("friction", True)))
         self._torque_gain = (self.electrics.torque_gain if self.electrics is not None
                              else np.zeros(robot.n))
         cg = self.cogging
@@ -276,10 +283,23 @@ class DrivenPlant:
         """The plant's state (t, q, v)."""
         return self.plant.state
 
+    @property
+    def sensed_position(self) -> np.ndarray:
+        """What the encoders see, rad or m: q, or q_m / N on a geared joint with its encoder
+        on the motor (a new array)."""
+        q = self.plant.state.q
+        g = self.gears
+        return q.copy() if g is None else np.where(g.gears.encoder_on_motor, g.theta, q)
+
     def reset(self, q: np.ndarray | None = None, v: np.ndarray | None = None,
-              current: np.ndarray | None = None) -> None:
-        """Plant state as :meth:`Plant.reset`; current (A) default 0."""
+              current: np.ndarray | None = None, motor_q: np.ndarray | None = None,
+              motor_v: np.ndarray | None = None) -> None:
+        """Plant state as :meth:`Plant.reset`; current (A) default 0; the geared joints'
+        motor angle and velocity divided by N (rad, rad/s), default the link's."""
         self.plant.reset(q, v)
+        if self.gears is not None:
+            s = self.plant.state
+            self.gears.reset(s.q, s.v, motor_q, motor_v)
         self.current = np.zeros(self.plant.n) if current is None else np.array(current, float)
         self._voltage[:] = self._integral[:] = 0.0
         self._u_before = np.zeros(self.plant.n)
@@ -290,7 +310,8 @@ class DrivenPlant:
         """``steps`` plant steps under the held, saturated command ``u_app`` (command units)
         plus an external torque ``w`` (N*m or N); returns the sums over them of the friction
         torque and of the end-of-step velocity, as :meth:`Plant.hold` (the stop torque's sum
-        is :attr:`held_stop_torque`, the mean drive torque :attr:`applied_torque`)."""
+        is :attr:`held_stop_torque`, the mean drive torque :attr:`applied_torque`: on a
+        geared joint the coupling torque the link gets, plus ``w``)."""
         plant, el, coil = self.plant, self.electrics, self._coil
         n = plant.n
         s = plant.state
@@ -306,21 +327,28 @@ class DrivenPlant:
         tau = np.zeros(n)
         self.held_stop_torque = np.zeros(n)
         self.held_at_stop = False
-        cog, current, mean = self._cog, self.current, self.mean_current
+        cog, current, mean, gears = self._cog, self.current, self.mean_current, self.gears
+        if gears is not None:
+            gears.refresh_mobility()
+            geared = gears.gears.active
         for k in range(steps):
             u_app = u_dead if k < dead else u_now  # the dead time: the previous command
             base = gain * u_app + ext
             if el is not None:
                 volts = self._loop_voltage(u_app) if self.loop is not None else u_app
-                if not _coil_step(volts, s.v, current, coil, el.resistance, el.back_emf,
+                vel = s.v if gears is None else np.where(geared, gears.w, s.v)
+                if not _coil_step(volts, vel, current, coil, el.resistance, el.back_emf,
                                   self._decay, self._phi, el.current_limit, mean):
                     # a joint reaches its current limit within the step: the exact hit time
-                    i_end, i_mean = el.step(current, volts, s.v, self.dt)
+                    i_end, i_mean = el.step(current, volts, vel, self.dt)
                     current[:], mean[:] = np.where(coil, i_end, 0.0), np.where(coil, i_mean, 0.0)
-            _drive_torque(base, ext, coil, self._torque_gain, mean, s.q, *cog, tau)
-            f, v = plant._hold(tau, 1)
+            # the ripple of a geared joint's motor follows the motor's angle
+            pos = s.q if gears is None else np.where(geared, gears.theta, s.q)
+            _drive_torque(base, ext, coil, self._torque_gain, mean, pos, *cog, tau)
+            link = tau if gears is None else gears.step(tau, ext, self.dt)
+            f, v = plant._hold(link, 1)
             # the algebraic joints' back-EMF acts at the end-of-step velocity (implicit)
-            _accumulate(f, v, tau, self._plain_damping, sums)
+            _accumulate(f, v, link, self._plain_damping, sums)
             if plant.held_at_stop:
                 self.held_stop_torque += plant.held_stop_torque
                 self.held_at_stop = True

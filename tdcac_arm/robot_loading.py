@@ -78,7 +78,8 @@ ACTUATOR_SCHEMA = Schema("actuator", (
           lo_open=True),
     Field("back_emf", JOINTS, "[dc_motor] back-EMF constant K_E (required)", "V*s/rad or V*s/m",
           lo=0.0),
-    Field("gear_ratio", JOINTS, "[dc_motor] motor turns per joint turn N", default=1.0, lo=0.0,
+    Field("gear_ratio", JOINTS, "[dc_motor] motor turns per joint turn N; on a torque drive "
+          "only with motor_inertia (the gear model's N, default 1)", default=1.0, lo=0.0,
           lo_open=True),
     Field("voltage_limit", JOINTS, "[dc_motor] |u| <= voltage_limit", "V", default=float("inf"),
           lo=0.0, lo_open=True, allow_inf=True),
@@ -104,6 +105,26 @@ ACTUATOR_SCHEMA = Schema("actuator", (
     Field("dead_time", NUMBER, "delay between the applied command and the drive (computation, "
           "PWM), a whole number of plant steps, at most one controller period", "s",
           default=0.0, lo=0.0),
+    Field("motor_inertia", JOINTS, "gears (tdcac_arm.gears): motor rotor inertia J_m at the "
+          "motor shaft, behind a gear of ratio gear_ratio N; > 0 gives the joint a motor state "
+          "theta = q_m / N, the drive torque acts on the motor, the link gets the coupling "
+          "torque (give the joint's armature without the rotor); 0 or absent: rigid joint",
+          "kg*m^2", lo=0.0),
+    Field("gear_stiffness", JOINTS, "gear torsional stiffness k on the coupling angle "
+          "delta = q_m / N - q, link side (required with motor_inertia)", "N*m/rad", lo=0.0),
+    Field("gear_damping", JOINTS, "gear damping c on d(delta)/dt, link side (acts in contact "
+          "only, and only pushes)", "N*m*s/rad", default=0.0, lo=0.0),
+    Field("backlash", JOINTS, "total dead-zone width 2 b of the coupling: no torque while "
+          "|delta| <= b, then k (|delta| - b)", "rad", default=0.0, lo=0.0),
+    Field("motor_friction_coulomb", JOINTS, "motor-side Coulomb friction F_m at the motor "
+          "shaft (exact stick of the motor; N F_m at the link)", "N*m", default=0.0, lo=0.0),
+    Field("motor_viscous", JOINTS, "motor-side viscous friction b_m at the motor shaft "
+          "(N^2 b_m at the link)", "N*m*s/rad", default=0.0, lo=0.0),
+    Field("load_friction", JOINTS, "load-dependent friction mu (strain-wave gears): the link's "
+          "Coulomb and static levels grow by mu |coupling torque|", "", default=0.0, lo=0.0),
+    Field("encoder_on", STRING, "where the encoder of every geared joint sits: link (reads q) "
+          "or motor (reads q_m / N; the error is still the link's)", default="link",
+          choices=("link", "motor")),
 ))
 _FILE_FRICTION = Schema("friction", FRICTION_SCHEMA.fields + (
     Field("source", STRING, "where the numbers come from (documentation only)",

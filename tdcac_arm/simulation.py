@@ -147,16 +147,18 @@ class SampledLoop:
             (np.arange(0, min(_REF_BLOCK, steps)) * opts.period)[:, None])
         check_reference_block(self._ref, min(_REF_BLOCK, steps), robot, 0, opts.period)
 
-    def sample(self, k: int, q_true: np.ndarray) -> tuple[float, np.ndarray, np.ndarray,
-                                                            np.ndarray, np.ndarray, np.ndarray]:
+    def sample(self, k: int, q_true: np.ndarray, q_sensed: np.ndarray | None = None
+               ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Sample k at t = k L from the true position: ``(t, q_d, qdot_d, u, u_app, e)`` with
-        u the requested and u_app the saturated command (command units) and e = q_d - q."""
+        u the requested and u_app the saturated command (command units) and e = q_d - q.
+        ``q_sensed``: what the encoders see when it is not q (an encoder on a geared
+        joint's motor reads q_m / N); the error stays the link's."""
         L = self.period
         r = k % _REF_BLOCK
         if r == 0 and k:
             self._ref = self.trajectory.sample(
                 (np.arange(k, min(k + _REF_BLOCK, self.steps)) * L)[:, None])
-        y = self.encoder.read(q_true, self.rng)
+        y = self.encoder.read(q_true if q_sensed is None else q_sensed, self.rng)
         if self.encoder.delay:
             self._pending.append(y)
             y = self._pending.popleft()
@@ -237,9 +239,12 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
     j = 0
     k = 0
     err_max, err_sq = np.zeros(n), np.zeros(n)  # over every sample, whatever log_every
+    gears = getattr(act, "gears", None)
+    on_motor = driven and gears is not None and bool(gears.encoder_on_motor.any())
     for k in range(steps):
         q_true = state.q
-        t, q_d, qdot_d, u, u_app, e = loop.sample(k, q_true)
+        t, q_d, qdot_d, u, u_app, e = loop.sample(k, q_true,
+                                                  plant.sensed_position if on_motor else None)
         tau = act.gain * u_app
         if disturbance is not None:
             if k:  # w(0) was checked before the loop; the shape check costs ~0.1 us

@@ -212,7 +212,8 @@ def simulate_batch(robot: Robot, controllers: Sequence[Controller], trajectory: 
     opts = options or SimOptions()
     if robot.actuator.driven:
         raise ConfigError("executor", "batch", "the batch executor has no drive-train elements "
-                          "(actuator inductance, cogging); use the process executor")
+                          "(actuator inductance, current loop, dead time, cogging, gears); use "
+                          "the process executor")
     B, n = len(controllers), robot.n
     L, sub = opts.period, opts.substeps
     steps = int(round(duration / L))

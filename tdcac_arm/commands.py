@@ -122,10 +122,18 @@ def cmd_paper(args: argparse.Namespace) -> int:
                       "files": ["report.md", "paper.json", *r.figures]}))
     else:
         s = r.setup
+        ac = ("unstable" if r.tdcac_max_error_mm is None else f"{r.tdcac_max_error_mm:.4f} mm")
         print(f"F_c = {r.coulomb_friction_N:.4f} N; TDC {r.tdc_max_error_mm:.3f} mm "
-              f"(paper {s.table2_tdc_mm:#.2g}); TDCAC {r.tdcac_max_error_mm:.4f} mm at gamma = "
+              f"(paper {s.table2_tdc_mm:#.2g}); TDCAC {ac} at gamma = "
               f"{r.gamma_rad_s:g} rad/s (paper {s.table2_tdcac_mm:#.2g}). "
               f"Report: {Path(args.out) / 'report.md'}")
+        findings = getattr(r, "sensitivity_findings", ())
+        if findings:  # --sensitivity: which effects reach Table 2's TDCAC value
+            hit = [f"{f['effect']} (at {f['reaches_target_at']:.3g} {f['unit']})"
+                   for f in findings if f["reaches_target_at"] is not None]
+            miss = [f["effect"] for f in findings if f["reaches_target_at"] is None]
+            print(f"Sensitivity: TDCAC reaches {s.table2_tdcac_mm:#.2g} mm with "
+                  f"{', '.join(hit) or 'no effect'}; not with {', '.join(miss) or '-'}.")
     return 0
 
 

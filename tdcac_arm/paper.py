@@ -20,6 +20,7 @@ What is computed, in order:
 
 from __future__ import annotations
 
+import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
@@ -28,7 +29,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .controllers import TDC, TDCAC
-from .errors import TdcacError
+from .errors import ConfigError, TdcacError
 from .io import atomic_write_text
 from .paper_result import MM, GammaPoint, PaperResult, PaperSetup, SensitivityPoint, Stability
 from .result import Result
@@ -105,6 +106,9 @@ def calibrate_friction(setup: PaperSetup, target: float | None = None,
             if side == 1:
                 fb /= 2
             side = 1
+    else:  # not within tol after 40 steps: an F_c that misses the target is no calibration
+        raise TdcacError(f"calibration: TDC max error {target} m not reached to {tol:g} "
+                         f"relative in 40 steps (last F_c {c:.6g} N, error {fc + target:.6g} m)")
     return c, fc + target, evals
 
 
@@ -182,6 +186,13 @@ def compute_paper(setup: PaperSetup | None = None, *, workers: int = 2,
     dict {effect: values} that grid). Writes nothing."""
     setup = setup or PaperSetup()
     stage = stage or (lambda name: None)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError("workers", workers, "an integer >= 1 (processes)")
+    workers = min(workers, os.cpu_count() or 1)
+    if sensitivity is not False and sensitivity is not True:
+        from .paper_sensitivity import check_grid
+
+        check_grid(setup, sensitivity)  # before the minutes of calibration and sweep
     ref = load_trajectory(setup.trajectory, 1)
     if not isinstance(ref, DecayingSine):
         raise TdcacError(f"the paper's reference is eq. 28, a decaying_sine trajectory; "

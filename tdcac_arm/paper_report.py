@@ -160,6 +160,11 @@ it is reported, not tuned away.
 """
 
 
+def _values(finding: dict, key: str) -> str:
+    """A finding's list ``key`` of grid values with the effect's unit."""
+    return f"{', '.join(f'{v:g}' for v in finding.get(key, []))} {finding['unit']}"
+
+
 def _sensitivity_section(r: PaperResult) -> str:
     """The sensitivity study's table and findings ("" without the study)."""
     if not r.sensitivity:
@@ -172,12 +177,18 @@ def _sensitivity_section(r: PaperResult) -> str:
     for f in r.sensitivity_findings:
         worst = "none stable" if f["max_tdcac_mm"] is None else f"{f['max_tdcac_mm']:.4f} mm"
         lo, hi = f["between"] or (None, None)
-        reach = (f"reaches {t2} mm between {lo:g} and {hi:g} {f['unit']} (at "
-                 f"{f['reaches_target_at']:.3g} by linear interpolation)"
-                 if f["reaches_target_at"] is not None else f"does not reach {t2} mm")
-        skipped = (f"; no F_c calibrates TDC at {', '.join(f'{v:g}' for v in f['uncalibrated_values'])}"
-                   f" {f['unit']}" if f["uncalibrated_values"] else "")
-        lines.append(f"- {f['effect']}: {reach} (largest on the grid {worst}){skipped}.")
+        at = f["reaches_target_at"]
+        reach = (f"does not reach {t2} mm" if at is None else
+                 f"reaches {t2} mm between {lo:g} and {hi:g} {f['unit']} (at {at:.3g} by "
+                 f"linear interpolation)" if f.get("interpolated", True) and lo != hi else
+                 f"reaches {t2} mm at {at:g} {f['unit']}")
+
+        skipped = (f"; no F_c calibrates TDC at {_values(f, 'uncalibrated_values')}"
+                   if f["uncalibrated_values"] else "")
+        unstable = (f"; TDCAC unstable at {_values(f, 'unstable_values')}"
+                    if f.get("unstable_values") else "")
+        lines.append(f"- {f['effect']}: {reach} (largest stable on the grid {worst})"
+                     f"{skipped}{unstable}.")
     findings = "\n".join(lines)
     return f"""## Sensitivity: one effect at a time
 

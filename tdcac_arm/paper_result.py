@@ -257,4 +257,7 @@ class PaperResult:
         if self.sensitivity:  # only with --sensitivity: the plain paper.json is unchanged
             out["sensitivity"] = [p.to_dict() for p in self.sensitivity]
             out["sensitivity_findings"] = list(self.sensitivity_findings)
+            from .paper_sensitivity import assumptions  # it imports this module
+
+            out["sensitivity_assumptions"] = assumptions(s)
         return out

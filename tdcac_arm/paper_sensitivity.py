@@ -25,6 +25,7 @@ Nothing here changes the bundled motor: the study reports, it does not tune.
 
 from __future__ import annotations
 
+import os
 from concurrent.futures import ProcessPoolExecutor
 from functools import partial
 from typing import Any, Callable, Sequence
@@ -37,7 +38,7 @@ from .robot import Robot
 
 __all__ = ["DEFAULT_GRID", "SMOKE_GRID", "NEUTRAL", "EFFECT_UNITS", "compute_sensitivity",
            "sensitivity_point", "effect_variant", "sensitivity_findings", "STRIBECK_VELOCITY",
-           "COGGING_PITCH", "CURRENT_LOOP_TAU"]
+           "COGGING_PITCH", "CURRENT_LOOP_TAU", "DISCRETE", "assumptions", "check_grid"]
 
 STRIBECK_VELOCITY = 2e-3  # m/s
 COGGING_PITCH = 12e-3  # m
@@ -88,13 +89,41 @@ def _apply(effect: str, value: float, motor: Robot, coulomb: float) -> Robot:
     raise ConfigError("sensitivity effect", effect, f"allowed: {', '.join(EFFECT_UNITS)}")
 
 
+# effects counted in whole units (only their grid values exist: no interpolation between)
+DISCRETE = frozenset({"sensor_delay"})
+# the smallest value with a meaning, where it is not 0 (a lower one fails inside a worker)
+_MINIMUM = {"stribeck": (1.0, ">= 1 (F_s below F_c is no breakaway)"),
+            "current_loop": (0.0, "> 0 Hz")}
+
+
 def effect_variant(effect: str, value: float) -> Callable[[Robot, float], Robot]:
-    """A picklable ``(motor, F_c) -> robot`` for :func:`tdcac_arm.paper.calibrate_friction`."""
+    """A picklable ``(motor, F_c) -> robot`` for :func:`tdcac_arm.paper.calibrate_friction`;
+    ConfigError for an unknown effect or a value it cannot take (units of EFFECT_UNITS)."""
     if effect not in EFFECT_UNITS:
         raise ConfigError("sensitivity effect", effect, f"allowed: {', '.join(EFFECT_UNITS)}")
-    if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
-        raise ConfigError(f"sensitivity {effect}", value, "a finite number >= 0")
+    field = f"sensitivity {effect}"
+    if isinstance(value, bool) or not (isinstance(value, (int, float)) and np.isfinite(value)
+                                       and value >= 0):
+        raise ConfigError(field, value, f"a finite number >= 0, {EFFECT_UNITS[effect]}")
+    if effect in DISCRETE and value != int(value):
+        raise ConfigError(field, value, f"a whole number of {EFFECT_UNITS[effect]}")
+    if effect in _MINIMUM:
+        low, allowed = _MINIMUM[effect]
+        if value < low or (effect == "current_loop" and value == 0):
+            raise ConfigError(field, value, allowed)
     return partial(_apply, effect, float(value))
+
+
+def _check_job(setup: PaperSetup, effect: str, value: float) -> None:
+    """Fail in the caller's process on what only the plant checks (dead time: whole plant
+    steps, at most one period), not in a worker after minutes."""
+    effect_variant(effect, value)
+    if effect == "dead_time":
+        dt = setup.period / setup.substeps
+        steps = value * 1e-3 / dt
+        if abs(steps - round(steps)) > 1e-9 * max(steps, 1.0) or round(steps) > setup.substeps:
+            raise ConfigError(f"sensitivity {effect}", value, f"a whole number of plant steps "
+                              f"({dt * 1e3:g} ms), at most one period ({setup.period * 1e3:g} ms)")
 
 
 def sensitivity_point(setup: PaperSetup, effect: str, value: float) -> SensitivityPoint:
@@ -116,6 +145,19 @@ def sensitivity_point(setup: PaperSetup, effect: str, value: float) -> Sensitivi
                             None if err is None else err * MM, fc)
 
 
+def check_grid(setup: PaperSetup, grid: Any) -> dict[str, Sequence[float]]:
+    """``grid`` ({effect: values}) checked as :func:`compute_sensitivity` needs it; a
+    ConfigError names the first bad effect or value (bad input fails before any run)."""
+    if not isinstance(grid, dict):
+        raise ConfigError("sensitivity", grid, "a dict {effect: list of values}")
+    for e, values in grid.items():
+        if isinstance(values, (str, bytes, dict)) or not hasattr(values, "__iter__"):
+            raise ConfigError(f"sensitivity {e}", values, "a list of values")
+        for v in values:
+            _check_job(setup, e, v.item() if isinstance(v, np.generic) else v)
+    return dict(grid)
+
+
 def _job(args: tuple[PaperSetup, str, float]) -> SensitivityPoint:
     return sensitivity_point(*args)
 
@@ -124,10 +166,9 @@ def compute_sensitivity(setup: PaperSetup, grid: dict[str, Sequence[float]] | No
                         workers: int = 2) -> tuple[SensitivityPoint, ...]:
     """Every (effect, value) of ``grid`` (default :data:`DEFAULT_GRID`) on ``workers``
     processes, in the grid's order."""
-    chosen: dict[str, Sequence[float]] = dict(DEFAULT_GRID if grid is None else grid)
+    chosen = check_grid(setup, DEFAULT_GRID if grid is None else grid)
     jobs = [(setup, e, float(v)) for e, values in chosen.items() for v in values]
-    for _, e, v in jobs:
-        effect_variant(e, v)  # bad input fails here, not in a worker
+    workers = min(int(workers), os.cpu_count() or 1, max(len(jobs), 1))
     if workers <= 1:
         return tuple(_job(j) for j in jobs)
     with ProcessPoolExecutor(max_workers=workers) as pool:
@@ -146,13 +187,17 @@ def sensitivity_findings(points: Sequence[SensitivityPoint], target_mm: float,
         if baseline is not None and baseline.tdcac_mm is not None and effect in NEUTRAL:
             pts = [SensitivityPoint(effect, NEUTRAL[effect], pts[0].unit if pts else "",
                                     baseline.tdc_mm, baseline.tdcac_mm, baseline.coulomb_N)] + pts
+        pts.sort(key=lambda p: p.value)  # a crossing is between neighbouring values
         reach, between = None, None
         for a, b in zip(pts, pts[1:]):
             assert a.tdcac_mm is not None and b.tdcac_mm is not None
             if (a.tdcac_mm - target_mm) * (b.tdcac_mm - target_mm) <= 0 and \
                     a.tdcac_mm != b.tdcac_mm:
                 w = (target_mm - a.tdcac_mm) / (b.tdcac_mm - a.tdcac_mm)
-                reach, between = a.value + w * (b.value - a.value), [a.value, b.value]
+                # a whole-sample effect has no values in between: the first that reaches it
+                reach = ((b.value if b.tdcac_mm >= target_mm else a.value) if effect in DISCRETE
+                         else a.value + w * (b.value - a.value))
+                between = [a.value, b.value]
                 break
         if reach is None and pts and pts[0].tdcac_mm is not None and \
                 pts[0].tdcac_mm >= target_mm:
@@ -161,6 +206,19 @@ def sensitivity_findings(points: Sequence[SensitivityPoint], target_mm: float,
                     "max_tdcac_mm": max((p.tdcac_mm for p in pts if p.tdcac_mm is not None),
                                         default=None),
                     "reaches_target_at": reach, "between": between,
+                    "interpolated": reach is not None and effect not in DISCRETE
+                    and between is not None and between[0] != between[1],
                     "uncalibrated_values": [p.value for p in points
-                                            if p.effect == effect and p.coulomb_N is None]})
+                                            if p.effect == effect and p.coulomb_N is None],
+                    # calibrated on TDC but TDCAC left the error bound: beyond any target
+                    "unstable_values": [p.value for p in points if p.effect == effect
+                                        and p.coulomb_N is not None and p.tdcac_mm is None]})
     return out
+
+
+def assumptions(setup: PaperSetup) -> dict[str, float]:
+    """The study's assumptions where the paper is silent, SI units (paper.json)."""
+    return {"stribeck_velocity_m_s": STRIBECK_VELOCITY, "cogging_period_m": COGGING_PITCH,
+            "cogging_phase_rad": 0.0, "current_loop_coil_time_constant_s": CURRENT_LOOP_TAU,
+            "current_loop_period_s": setup.period / setup.substeps,
+            "encoder_noise_seed": 0.0}

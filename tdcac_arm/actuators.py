@@ -173,8 +173,12 @@ class Actuator:
         ratio = spec.pop("gear_ratio", self.params.get("gear_ratio", 1.0))
         g = Gears.create(self.n, gear_ratio=ratio, **spec)
         params = {**self.params, **g.to_params()}
-        if self.kind != "dc_motor":
-            params["gear_ratio"] = g.ratio.tolist()
+        if self.kind != "dc_motor":  # a torque drive's N is the gears' alone
+            if np.ndim(ratio) > 0 and (g.ratio[~g.active] != 1).any():
+                raise ConfigError("actuator.gear_ratio", ratio, "1 on the rigid joints "
+                                  "(motor_inertia = 0) of a torque drive: N is the gear "
+                                  "model's; a scalar applies to the geared joints only")
+            params["gear_ratio"] = np.where(g.active, g.ratio, 1.0).tolist()
         return replace(self, params=params, gears=g if g.active.any() else None)
 
     @classmethod

@@ -255,6 +255,15 @@ class DrivenPlant:
             if self._loop_steps < 1 or abs(ratio - self._loop_steps) > 1e-9 * ratio:
                 raise ConfigError("actuator.current_loop_period", self.loop.period,
                                   f"a whole multiple (>= 1) of the plant step {self.dt:g} s")
+            # the sampled PI's spectral radius passes 1 between w_c T = 1 and 2 (0.91 at 1):
+            # a faster loop is not a current loop but a numerical limit cycle
+            T = self._loop_steps * self.dt
+            fast = self.loop.bandwidth * T > 1.0
+            if np.any(fast):
+                raise ConfigError("actuator.current_loop_bandwidth",
+                                  float(np.max(self.loop.bandwidth)),
+                                  f"at most 1 / (current loop sample time) = {1 / T:g} rad/s "
+                                  f"(a sampled PI beyond it is unstable)")
         self._voltage = np.zeros(robot.n)  # V, the current loop's held output
         self._integral = np.zeros(robot.n)  # V, the PI's integral part
         self._loop_phase = 0  # plant steps since the loop's last sample

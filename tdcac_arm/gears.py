@@ -21,9 +21,10 @@ together). The motor side, referred to the link: inertia ``J_r = N^2 J_m``, visc
 ``N F_m``, and the drive torque (the actuator's joint torque, already N times the shaft's).
 
 One plant step h (semi-implicit as the plant: forces from end-of-step velocities, positions
-``x+ = x + h v+``), implicit in k and c: with ``v+ = v + h m tau_c`` the link's response to
-the coupling (``m`` the diagonal of the plant's ``(M + h D)^-1``, refreshed each controller
-sample; the link's other forces explicit over the step), the contact torque
+``x+ = x + h v+``), implicit in k and c: with ``v+ = v + dv_o + h m tau_c`` the link's
+response (``m`` the diagonal of the plant's ``(M + h D)^-1``, refreshed each controller
+sample; ``dv_o`` the velocity change the link's other forces gave over the last step, so
+that a link at rest under a load is predicted at rest), the contact torque
 ``tau_c = k (delta_s + h nu+) + c nu+`` is affine in the motor's end velocity, so the motor's
 own equation ``J_r (w+ - w) = h (tau_d - tau_c - b_r w+ - f)`` with dry friction
 ``|f| <= N F_m`` is a 1-DOF box LCP solved in closed form (exact stick: ``w+ = 0`` exactly
@@ -52,6 +53,7 @@ __all__ = ["Gears", "GEAR_KEYS", "ENCODER_PLACES"]
 GEAR_KEYS = ("motor_inertia", "gear_stiffness", "gear_damping", "backlash",
              "motor_friction_coulomb", "motor_viscous", "load_friction", "encoder_on")
 ENCODER_PLACES = ("link", "motor")
+MAX_BACKLASH = 2 * np.pi  # rad: a dead zone of a whole turn is not a gear
 
 
 @dataclass(frozen=True)
@@ -88,46 +90,49 @@ class Gears:
                gear_damping: Any = 0.0, backlash: Any = 0.0, motor_friction_coulomb: Any = 0.0,
                motor_viscous: Any = 0.0, load_friction: Any = 0.0,
                encoder_on: Any = "link") -> "Gears":
-        """Validated parameters per joint (scalars broadcast); units as the attributes,
-        ``backlash`` the total dead-zone width 2 b, rad. ``gear_stiffness`` (> 0) is required
-        on every joint with ``motor_inertia > 0``; ``encoder_on`` "link" or "motor", one
-        for every joint or a list (a rigid joint's must be "link")."""
+        """Validated parameters per joint; units as the attributes, ``backlash`` the total
+        dead-zone width 2 b, rad (below 2 pi). A scalar applies to the geared joints
+        (``motor_inertia > 0``) only, a list must hold 0 on the rigid ones (a value there
+        would be silently ignored). ``gear_stiffness`` (> 0) is required on every geared
+        joint; ``load_friction`` is below 1; ``encoder_on`` "link" or "motor" (a string: every
+        geared joint's encoder, rigid joints read the link) or a list of one per joint (a
+        rigid joint's must be "link")."""
         jm = per_joint("actuator.motor_inertia", motor_inertia, n, min_value=0.0)
         active = jm > 0
         if gear_stiffness is None:
             raise ConfigError("actuator.gear_stiffness", None, "required with motor_inertia: "
                               "k > 0, N*m/rad (link side)")
-        k = per_joint("actuator.gear_stiffness", gear_stiffness, n, min_value=0.0)
+        k = _geared("actuator.gear_stiffness", gear_stiffness, active)
         if (active & (k <= 0)).any():
-            raise ConfigError("actuator.gear_stiffness", k.tolist(), "k > 0 on every joint "
-                              "with motor_inertia > 0, N*m/rad")
+            raise ConfigError("actuator.gear_stiffness", gear_stiffness, "k > 0 on every "
+                              "joint with motor_inertia > 0, N*m/rad")
         gr = per_joint("actuator.gear_ratio", gear_ratio, n, min_value=0.0, strict=True)
-        places = [encoder_on] * n if isinstance(encoder_on, str) else list(encoder_on) \
-            if isinstance(encoder_on, (list, tuple)) else None
-        if places is None or len(places) != n or any(p not in ENCODER_PLACES for p in places):
-            raise ConfigError("actuator.encoder_on", encoder_on, f"'link' or 'motor', or a "
-                              f"list of {n} of them")
-        on_motor = np.array([p == "motor" for p in places])
-        if (on_motor & ~active).any():
-            raise ConfigError("actuator.encoder_on", encoder_on, "'motor' only on joints with "
-                              "motor_inertia > 0 (a rigid joint has no motor state)")
+        gap = _geared("actuator.backlash", backlash, active)
+        if (gap >= MAX_BACKLASH).any():
+            raise ConfigError("actuator.backlash", backlash, f"a total dead-zone width below "
+                              f"2 pi = {MAX_BACKLASH:.6g} rad (a whole turn of play)")
+        mu = _geared("actuator.load_friction", load_friction, active)
+        if (mu >= 1).any():
+            raise ConfigError("actuator.load_friction", load_friction, "mu < 1: at mu >= 1 "
+                              "the link's friction grows at least as fast as the coupling "
+                              "torque, so the gear could never move the link")
         return cls(active, gr, jm, k,
-                   per_joint("actuator.gear_damping", gear_damping, n, min_value=0.0),
-                   per_joint("actuator.backlash", backlash, n, min_value=0.0) / 2,
-                   per_joint("actuator.motor_friction_coulomb", motor_friction_coulomb, n,
-                             min_value=0.0),
-                   per_joint("actuator.motor_viscous", motor_viscous, n, min_value=0.0),
-                   per_joint("actuator.load_friction", load_friction, n, min_value=0.0),
-                   on_motor)
+                   _geared("actuator.gear_damping", gear_damping, active), gap / 2,
+                   _geared("actuator.motor_friction_coulomb", motor_friction_coulomb, active),
+                   _geared("actuator.motor_viscous", motor_viscous, active), mu,
+                   _encoder_places(encoder_on, active))
 
     def to_params(self) -> dict:
         """The [actuator] keys this model was built from (gear_ratio is the drive's)."""
+        on, act = self.encoder_on_motor, self.active
+        places: Any = ("motor" if on.any() and (on == act).all() else "link" if not on.any()
+                       else ["motor" if m else "link" for m in on])
         return {"motor_inertia": self.motor_inertia.tolist(),
                 "gear_stiffness": self.stiffness.tolist(), "gear_damping": self.damping.tolist(),
                 "backlash": (2 * self.half_gap).tolist(),
                 "motor_friction_coulomb": self.motor_coulomb.tolist(),
                 "motor_viscous": self.motor_viscous.tolist(),
-                "load_friction": self.load_friction.tolist()}
+                "load_friction": self.load_friction.tolist(), "encoder_on": places}
 
     @property
     def reflected_inertia(self) -> np.ndarray:
@@ -157,12 +162,44 @@ class Gears:
         return 0.5 * self.stiffness * pen**2
 
 
+def _geared(field: str, value: Any, active: np.ndarray) -> np.ndarray:
+    """A gear parameter per joint (>= 0): a scalar on the geared joints (0 on the rigid
+    ones), a list with 0 on the rigid joints (ConfigError otherwise: it would be ignored)."""
+    arr = per_joint(field, value, active.shape[0], min_value=0.0)
+    if np.ndim(value) > 0 and (arr[~active] != 0).any():
+        rigid = np.flatnonzero(~active & (arr != 0)).tolist()
+        raise ConfigError(field, value, f"0 on the rigid joints (motor_inertia = 0): joint "
+                          f"index(es) {rigid}; a scalar applies to the geared joints only")
+    return np.where(active, arr, 0.0)
+
+
+def _encoder_places(encoder_on: Any, active: np.ndarray) -> np.ndarray:
+    """encoder_on (Gears.create) as a bool per joint: True where the encoder is on the motor."""
+    n = active.shape[0]
+    if isinstance(encoder_on, str) and encoder_on in ENCODER_PLACES:
+        if encoder_on == "motor" and not active.any():
+            raise ConfigError("actuator.encoder_on", encoder_on, "'motor' needs a joint with "
+                              "motor_inertia > 0 (a rigid joint has no motor state)")
+        return active & (encoder_on == "motor")  # every geared joint's; rigid: the link
+    places = list(encoder_on) if isinstance(encoder_on, (list, tuple)) else None
+    if places is None or len(places) != n or any(
+            not isinstance(p, str) or p not in ENCODER_PLACES for p in places):
+        raise ConfigError("actuator.encoder_on", encoder_on, f"'link' or 'motor', or a "
+                          f"list of {n} of them")
+    on_motor = np.array([p == "motor" for p in places])
+    if (on_motor & ~active).any():
+        raise ConfigError("actuator.encoder_on", encoder_on, "'motor' only on joints with "
+                          "motor_inertia > 0 (a rigid joint has no motor state)")
+    return on_motor
+
+
 def gear_step(j: int, g: Gears, viscous: float, coulomb: float, h: float, mobility: float,
               tau_d: float, q: float, v: float, theta: float, w: float
               ) -> tuple[float, float, float]:
     """One step of geared joint ``j`` (module docstring): drive torque ``tau_d`` (N*m, link
-    side) on the motor, link at (q, v) (rad, rad/s) with mobility ``mobility`` = (M + h D)^-1_jj
-    (1/(kg*m^2)), motor at (theta, w) (link side, rad and rad/s), its viscous coefficient
+    side) on the motor, link at q (rad) with ``v`` (rad/s) its end velocity predicted
+    without the coupling torque and mobility ``mobility`` = (M + h D)^-1_jj (1/(kg*m^2)),
+    motor at (theta, w) (link side, rad and rad/s), its viscous coefficient
     ``viscous`` (N*m*s/rad, link side, with any back-EMF) and Coulomb level ``coulomb`` (N*m,
     link side). Returns (w+, tau_c, f): the
     motor's end velocity (rad/s), the coupling torque held over the step and the motor's dry
@@ -219,6 +256,15 @@ class GearTrain:
 
         self.gears, self.plant = gears, plant
         self.joints = np.flatnonzero(gears.active)
+        # play wider than the joint's travel: the motor would sweep the link's whole range
+        # without touching it (checked here, where the model's limits are known)
+        travel = plant.robot.upper - plant.robot.lower  # inf for a continuous joint
+        wide = gears.active & (2 * gears.half_gap >= travel)
+        if wide.any():
+            j = int(np.flatnonzero(wide)[0])
+            raise ConfigError("actuator.backlash", (2 * gears.half_gap).tolist(),
+                              f"below the travel upper - lower = {travel[j]:.6g} rad or m "
+                              f"of joint {plant.robot.joint_names[j]!r}")
         self.viscous = gears.reflected_viscous + back_emf_damping
         self.theta = plant.state.q.copy()  # rad, motor angle / N
         self.w = np.zeros(plant.n)  # rad/s, motor velocity / N
@@ -227,6 +273,12 @@ class GearTrain:
         self._data = plant.model.createData()
         self._minverse = pin.computeMinverse
         self._mobility = np.zeros(plant.n)
+        # the link's velocity change over a step from its forces other than tau_c, taken
+        # from the last step: without it the motor step assumes the link yields to tau_c
+        # even at rest under a load (gravity held, a stop, stick), a static twist
+        # tau (1/k + (k h + c) h m) instead of tau / k
+        self._v_last = plant.state.v.copy()
+        self._dv_other = np.zeros(plant.n)
         # load-dependent friction: the plant's Coulomb/static rows and bounds are raised by
         # mu |tau_c| each step, from these base values
         self._load = gears.load_friction * gears.active * bool(friction)
@@ -249,6 +301,8 @@ class GearTrain:
         self.theta = np.array(q if theta is None else theta, float)
         self.w = np.array(v if w is None else w, float)
         self.tau_c[:] = 0.0
+        self._v_last = np.array(v, float)
+        self._dv_other = np.zeros(len(self._v_last))
 
     def refresh_mobility(self) -> None:
         """m = (M + h D)^-1_jj at the plant's configuration (once per controller sample)."""
@@ -262,16 +316,20 @@ class GearTrain:
         (the coupling torque plus ``ext`` on geared joints, ``tau`` elsewhere)."""
         s = self.plant.state
         out = tau.copy()
+        m = self._mobility
+        # the last step's link velocity change less the coupling torque's part h m tau_c
+        self._dv_other = s.v - self._v_last - h * m * self.tau_c
         for j in self.joints:
             w_end, tc, f = gear_step(int(j), self.gears, float(self.viscous[j]),
-                                     float(self._coulomb[j]), h,
-                                     float(self._mobility[j]), float(tau[j] - ext[j]),
-                                     float(s.q[j]), float(s.v[j]), float(self.theta[j]),
+                                     float(self._coulomb[j]), h, float(m[j]),
+                                     float(tau[j] - ext[j]), float(s.q[j]),
+                                     float(s.v[j] + self._dv_other[j]), float(self.theta[j]),
                                      float(self.w[j]))
             self.w[j] = w_end
             self.theta[j] += h * w_end
             self.tau_c[j], self.motor_friction[j] = tc, f
             out[j] = ext[j] + tc
+        self._v_last = s.v.copy()
         if self._load.any():
             self._raise_link_friction()
         return out

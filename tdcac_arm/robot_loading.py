@@ -108,22 +108,27 @@ ACTUATOR_SCHEMA = Schema("actuator", (
     Field("motor_inertia", JOINTS, "gears (tdcac_arm.gears): motor rotor inertia J_m at the "
           "motor shaft, behind a gear of ratio gear_ratio N; > 0 gives the joint a motor state "
           "theta = q_m / N, the drive torque acts on the motor, the link gets the coupling "
-          "torque (give the joint's armature without the rotor); 0 or absent: rigid joint",
-          "kg*m^2", lo=0.0),
+          "torque (give the joint's armature without the rotor); 0 or absent: rigid joint. "
+          "The other gear keys: a number applies to the geared joints only, a list holds 0 "
+          "on the rigid ones", "kg*m^2", lo=0.0),
     Field("gear_stiffness", JOINTS, "gear torsional stiffness k on the coupling angle "
-          "delta = q_m / N - q, link side (required with motor_inertia)", "N*m/rad", lo=0.0),
+          "delta = q_m / N - q, link side (required with motor_inertia)", "N*m/rad or N/m",
+          lo=0.0),
     Field("gear_damping", JOINTS, "gear damping c on d(delta)/dt, link side (acts in contact "
-          "only, and only pushes)", "N*m*s/rad", default=0.0, lo=0.0),
+          "only, and only pushes)", "N*m*s/rad or N*s/m", default=0.0, lo=0.0),
     Field("backlash", JOINTS, "total dead-zone width 2 b of the coupling: no torque while "
-          "|delta| <= b, then k (|delta| - b)", "rad", default=0.0, lo=0.0),
+          "|delta| <= b, then k (|delta| - b); below the joint's travel", "rad or m", default=0.0,
+          lo=0.0, hi=6.283185307179586, hi_open=True),  # 2 pi: a whole turn of play
     Field("motor_friction_coulomb", JOINTS, "motor-side Coulomb friction F_m at the motor "
           "shaft (exact stick of the motor; N F_m at the link)", "N*m", default=0.0, lo=0.0),
     Field("motor_viscous", JOINTS, "motor-side viscous friction b_m at the motor shaft "
           "(N^2 b_m at the link)", "N*m*s/rad", default=0.0, lo=0.0),
     Field("load_friction", JOINTS, "load-dependent friction mu (strain-wave gears): the link's "
-          "Coulomb and static levels grow by mu |coupling torque|", "", default=0.0, lo=0.0),
+          "Coulomb and static levels grow by mu |coupling torque|; mu >= 1 could never move the "
+          "link; 0 with LuGre friction", "", default=0.0, lo=0.0, hi=1.0, hi_open=True),
     Field("encoder_on", STRING, "where the encoder of every geared joint sits: link (reads q) "
-          "or motor (reads q_m / N; the error is still the link's)", default="link",
+          "or motor (reads q_m / N; the error is still the link's); rigid joints always read "
+          "the link", default="link",
           choices=("link", "motor")),
 ))
 _FILE_FRICTION = Schema("friction", FRICTION_SCHEMA.fields + (

@@ -218,6 +218,10 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
     else:
         q_start = joint_array("q0", q0, (n,), "rad or m")
         check_inside_limits("q0", q_start, robot)
+    loop = getattr(plant, "loop", None)  # a DrivenPlant's current loop
+    if loop is not None and loop.period > L * (1 + 1e-9):
+        raise ConfigError("actuator.current_loop_period", loop.period,
+                          f"at most the controller period {L:g} s (an inner loop is faster)")
     plant.reset(q=q_start)
     act = robot.actuator
     state = plant.state

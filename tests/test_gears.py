@@ -189,11 +189,18 @@ def test_bad_gear_keys_name_the_key(spec, field):
 
 
 def test_encoder_on_motor_needs_a_geared_joint():
+    """"motor" (a string) puts every geared joint's encoder on its motor, rigid joints read
+    the link; a list naming "motor" on a rigid joint, or "motor" with no geared joint, is an
+    error (a rigid joint has no motor state)."""
     from tdcac_arm.gears import Gears
 
-    with pytest.raises(ConfigError, match="encoder_on"):
-        Gears.create(2, gear_ratio=N, motor_inertia=[JM, 0.0], gear_stiffness=K,
+    g = Gears.create(2, gear_ratio=N, motor_inertia=[JM, 0.0], gear_stiffness=K,
                      encoder_on="motor")
+    assert g.encoder_on_motor.tolist() == [True, False]
+    for jm, place in (([JM, 0.0], ["motor", "motor"]), (0.0, "motor")):
+        with pytest.raises(ConfigError, match="encoder_on"):
+            Gears.create(2, gear_ratio=N, motor_inertia=jm, gear_stiffness=K,
+                         encoder_on=place)
 
 
 def test_robot_file_keys_build_the_gears(tmp_path):

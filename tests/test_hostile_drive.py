@@ -166,19 +166,16 @@ def _short_run(robot, duration=0.05):
                     substeps=10, on_divergence="return")
 
 
-@pytest.mark.xfail(reason="drive.py: a PI current loop with w_c T above ~1.8 is unstable "
-                   "(3e4 rad/s at T = 0.1 ms overflows, the mover hits the stop, rc 0)",
-                   strict=False)
 def test_an_unstable_current_loop_is_refused():
+    """A sampled PI with w_c T > 1 (3e4 rad/s at T = 0.1 ms) once overflowed silently."""
     robot = _motor(inductance=1e-3, voltage_limit=np.inf, current_loop_bandwidth=3e4)
     with pytest.raises(ConfigError, match="current_loop_bandwidth"):
         _short_run(robot)
 
 
-@pytest.mark.xfail(reason="drive.py: current_loop_period longer than the controller period "
-                   "(2 ms at L = 1 ms, or 1 s) is accepted", strict=False)
 def test_a_current_loop_slower_than_the_controller_is_refused():
-    robot = _motor(inductance=1e-3, current_loop_bandwidth=3000.0, current_loop_period=2e-3)
+    """A 2 ms current loop under a 1 ms controller was accepted (w_c T = 0.6: stable)."""
+    robot = _motor(inductance=1e-3, current_loop_bandwidth=300.0, current_loop_period=2e-3)
     with pytest.raises(ConfigError, match="current_loop_period"):
         _short_run(robot)
 

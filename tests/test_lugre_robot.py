@@ -147,3 +147,12 @@ def test_cli_runs_a_lugre_robot_file(tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)
+
+
+def test_load_dependent_gear_friction_with_lugre_is_refused_at_load():
+    """Load-dependent friction raises the exact model's levels; with LuGre it was refused
+    only when the run started."""
+    gears = {"motor_inertia": 0.005, "gear_ratio": 10.0, "gear_stiffness": 1e4,
+             "load_friction": 0.1}
+    with pytest.raises(ConfigError, match="actuator.load_friction"):
+        Robot.load("paper_link").with_params(friction=dict(LUGRE), actuator=gears)

@@ -63,9 +63,18 @@ def sample_configurations(robot: Robot, samples: int = 200, seed: int = 0) -> np
     return qs
 
 
+def joint_inertia(robot: Robot, q: np.ndarray, data: Any = None) -> np.ndarray:
+    """M(q) as the drive sees it at low frequency, kg*m^2 (kg): the rigid-body mass matrix
+    plus, on a geared joint (tdcac_arm.gears), the rotor behind the gear, N^2 J_m."""
+    M = robot.mass_matrix(q, data)
+    gears = getattr(robot.actuator, "gears", None)
+    return M if gears is None else M + np.diag(gears.reflected_inertia)
+
+
 def command_inertia(robot: Robot, q: np.ndarray, data: Any = None) -> np.ndarray:
-    """M_u(q) = diag(1/gain) M(q), the inertia seen by the command (symmetric part of M)."""
-    return robot.mass_matrix(q, data) / robot.actuator.gain[:, None]
+    """M_u(q) = diag(1/gain) M(q), the inertia seen by the command (symmetric part of M;
+    :func:`joint_inertia`, so a geared joint's rotor is included)."""
+    return joint_inertia(robot, q, data) / robot.actuator.gain[:, None]
 
 
 def hsia_margin(robot: Robot, mbar: Any, samples: int = 200, seed: int = 0) -> HsiaMargin:
@@ -157,7 +166,7 @@ def suggest_armature(robot: Robot, target: float = 0.9, samples: int = 200,
     n = robot.n
     data = robot.model.createData()
     qs = sample_configurations(robot, samples, seed)
-    M = np.array([robot.mass_matrix(q, data) for q in qs])
+    M = np.array([joint_inertia(robot, q, data) for q in qs])
     diag = np.arange(n)
     w = M[:, diag, diag].max(axis=0)
     gain = robot.actuator.gain[:, None]

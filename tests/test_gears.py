@@ -251,3 +251,14 @@ def test_an_encoder_on_the_motor_regulates_theta_and_the_link_sags_by_g_over_k()
     g = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), r.q[-1])[0]
     assert e == pytest.approx(g / K, rel=0.15)
     assert np.abs(r.q_ref[-500:, 0] - r.q[-500:, 0] - e).max() < 1e-5  # settled, not swinging
+
+
+def test_tuning_counts_the_rotor_behind_the_gear():
+    """mbar = "auto" / tune on a geared 1-DOF link: Hsia's margin 0.9 at the low-frequency
+    inertia J_l + N^2 J_m, so M_bar = 1.9 (J_l + N^2 J_m) (it once ignored the rotor)."""
+    from tdcac_arm.tuning import suggest_mbar
+
+    robot = link()
+    mbar, margin = suggest_mbar(robot)
+    assert mbar[0] == pytest.approx(1.9 * (link_inertia(robot) + N**2 * JM), rel=1e-9)
+    assert margin.norm == pytest.approx(0.9, abs=1e-9)

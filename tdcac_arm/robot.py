@@ -22,7 +22,7 @@ from typing import Any, Sequence
 import numpy as np
 import pinocchio as pin
 
-from ._params import call_with_keywords, per_joint, positive_float
+from ._params import per_joint, positive_float
 from .actuators import Actuator
 from .errors import ConfigError, ShapeError, UnknownNameError
 from .friction import Friction, LuGre
@@ -30,6 +30,8 @@ from .checks import check_physical, coordinate_limits, joint_array
 from .robot_loading import read_robot_file, resolve_robot
 from .robot_models import (LoadedModel, VisualSource, load_example_robot_data, load_mjcf,
                            load_urdf)
+from .param_tables import (actuator_from_table, effort_limit, encoder_from_table,
+                           friction_from_table, update_from_table)
 from .sensors import Encoder
 
 __all__ = ["Robot", "joint_kind", "JOINT_KINDS"]
@@ -201,7 +203,7 @@ class Robot:
         # defaults: the file's friction (MJCF) or none, torque drive at the file's effort
         # limits, ideal sensor
         fr = Friction.none(n) if loaded.friction is None else Friction.create(n, **loaded.friction)
-        base = cls(name, model, fr, Actuator.torque(n, _effort_limit(model)),
+        base = cls(name, model, fr, Actuator.torque(n, effort_limit(model)),
                    Encoder.create(n), loaded.home, loaded.source, loaded.visual)
         return base.with_params(friction=friction, actuator=actuator, encoder=encoder)
 
@@ -335,15 +337,18 @@ class Robot:
                                    ("actuator", actuator, Actuator), ("sensor", encoder, Encoder)):
             if value is not None and not isinstance(value, (dict, typ)):
                 raise ConfigError(field_, value, f"a table of {field_} parameters")
-        fr = _update(self.friction, friction, lambda t: _update_friction(self.friction, t, n))
-        act = _update(self.actuator, actuator, lambda t: _update_actuator(self.actuator, t, model))
+        fr = update_from_table(self.friction, friction,
+                               lambda t: friction_from_table(self.friction, t, n))
+        act = update_from_table(self.actuator, actuator,
+                                lambda t: actuator_from_table(self.actuator, t, model))
         if isinstance(encoder, dict) and "counts_per_rev" in encoder:
             prismatic = [j for j, k in zip(self.joint_names, self.joint_kinds) if k == "prismatic"]
             if prismatic:
                 raise ConfigError("sensor.counts_per_rev", encoder["counts_per_rev"],
                                   f"counts per revolution are for revolute joints; joint(s) "
                                   f"{', '.join(prismatic)} are prismatic: give resolution, m")
-        enc = _update(self.encoder, encoder, lambda t: _update_encoder(self.encoder, t, n))
+        enc = update_from_table(self.encoder, encoder,
+                                lambda t: encoder_from_table(self.encoder, t, n))
         for what, obj in (("friction", fr), ("actuator", act)):
             if obj.n != n:
                 raise ConfigError(what, obj.n, f"parameters for {n} joints are needed")
@@ -391,11 +396,6 @@ def _default_home(loaded: LoadedModel, home: Any) -> LoadedModel:
     return loaded
 
 
-def _effort_limit(model: pin.Model) -> np.ndarray:
-    """URDF effort limits, N*m or N; a missing (zero) limit means unlimited."""
-    return np.where(model.effortLimit > 0, model.effortLimit, np.inf)
-
-
 def _add_payload(model: pin.Model, payload: Any, payload_com: Any) -> None:
     """Add a point mass (kg) at ``payload_com`` (m, last joint's frame) to ``model`` in place."""
     m = positive_float("payload", payload, strict=False)
@@ -407,56 +407,3 @@ def _add_payload(model: pin.Model, payload: Any, payload_com: Any) -> None:
         raise ConfigError("payload_com", payload_com, "expected 3 finite numbers, m")
     last = model.njoints - 1
     model.inertias[last] = model.inertias[last] + pin.Inertia(m, com, np.zeros((3, 3)))
-
-
-def _update(current: Any, value: Any, from_table: Any) -> Any:
-    """``current`` if ``value`` is None, ``from_table(value)`` for a dict, else ``value``."""
-    if value is None:
-        return current
-    return from_table(value) if isinstance(value, dict) else value
-
-
-_LUGRE_ONLY = ("sigma0", "sigma1", "sigma2")
-_EXACT_ONLY = ("coulomb_negative", "viscous", "stribeck_exponent")
-
-
-def _update_friction(current: Friction | LuGre, table: dict, n: int) -> Friction | LuGre:
-    """``current`` updated by a friction table; ``model`` switches between the exact dry
-    friction ("exact") and LuGre ("lugre"), and a table naming another model starts afresh."""
-    table = dict(table)
-    kind = "lugre" if isinstance(current, LuGre) else "exact"
-    model = table.pop("model", kind)
-    if model not in ("exact", "lugre"):
-        raise ConfigError("friction.model", model, "one of: exact, lugre")
-    wrong = [k for k in (_EXACT_ONLY if model == "lugre" else _LUGRE_ONLY) if k in table]
-    if wrong:
-        raise ConfigError(f"friction.{wrong[0]}", table[wrong[0]],
-                          "only with model = \"exact\" (LuGre here has one Coulomb level, "
-                          "sigma2 as its viscous term and a Gaussian Stribeck curve)"
-                          if model == "lugre" else "only with model = \"lugre\"")
-    if model == "exact":
-        return (current if isinstance(current, Friction) else Friction.none(n)).replace(**table)
-    base = current.to_dict() if model == kind else {}
-    fields = {**base, **table}
-    missing = [k for k in ("sigma0", "sigma1", "coulomb") if k not in fields]
-    if missing:
-        raise ConfigError(f"friction.{missing[0]}", None,
-                          "required with model = \"lugre\" (sigma0, sigma1, coulomb; sigma2, "
-                          "static and stribeck_velocity optional)")
-    return call_with_keywords("friction", LuGre.create, n, fields)
-
-
-def _update_actuator(current: Actuator, table: dict, model: pin.Model) -> Actuator:
-    """``current`` updated by an actuator table (a table naming another type starts afresh)."""
-    same = table.get("type", current.kind) == current.kind
-    base = {"type": current.kind, **current.params} if same else {}
-    return Actuator.from_dict(current.n, {**base, **table}, _effort_limit(model))
-
-
-def _update_encoder(current: Encoder, table: dict, n: int) -> Encoder:
-    """``current`` updated by a sensor table; ``counts_per_rev`` replaces the resolution."""
-    base = {"resolution": current.resolution, "noise_std": current.noise_std,
-            "delay": current.delay}
-    if "counts_per_rev" in table:
-        base.pop("resolution")
-    return Encoder.from_dict(n, {**base, **table})

@@ -136,7 +136,10 @@ class Actuator:
             electrics = electrics if electrics.active.any() else None
         loop = None
         if current_loop_bandwidth is not None or current_loop_period is not None:
-            if electrics is None or current_loop_bandwidth is None:
+            if current_loop_bandwidth is None:  # name the key given, not the one missing
+                raise ConfigError("actuator.current_loop_period", current_loop_period,
+                                  "needs current_loop_bandwidth (rad/s) and inductance > 0")
+            if electrics is None:
                 raise ConfigError("actuator.current_loop_bandwidth", current_loop_bandwidth,
                                   "a bandwidth > 0, rad/s, with inductance > 0 (a current "
                                   "loop needs the current as a state)")

@@ -180,8 +180,6 @@ def test_a_current_loop_slower_than_the_controller_is_refused():
         _short_run(robot)
 
 
-@pytest.mark.xfail(reason="robot_loading.py: current_loop_period without a bandwidth is "
-                   "reported as 'current_loop_bandwidth = None'", strict=False)
 def test_a_loop_period_without_bandwidth_names_the_period():
     with pytest.raises(ConfigError) as e:
         _motor(inductance=1e-3, current_loop_period=1e-4)

@@ -352,9 +352,8 @@ class Robot:
         for what, obj in (("friction", fr), ("actuator", act)):
             if obj.n != n:
                 raise ConfigError(what, obj.n, f"parameters for {n} joints are needed")
-        gears = getattr(act, "gears", None)
-        if isinstance(fr, LuGre) and gears is not None and np.any(gears.load_friction):
-            raise ConfigError("actuator.load_friction", gears.load_friction.tolist(),
+        if isinstance(fr, LuGre) and act.gears is not None and np.any(act.gears.load_friction):
+            raise ConfigError("actuator.load_friction", act.gears.load_friction.tolist(),
                               "0 with LuGre friction (load-dependent friction raises the exact "
                               "model's levels; LuGre has none to raise)")
         return replace(self, name=name or self.name, model=model, friction=fr, actuator=act,

@@ -218,7 +218,7 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
     else:
         q_start = joint_array("q0", q0, (n,), "rad or m")
         check_inside_limits("q0", q_start, robot)
-    loop = getattr(plant, "loop", None)  # a DrivenPlant's current loop
+    loop = plant.loop if driven else None  # a DrivenPlant's current loop
     if loop is not None and loop.period > L * (1 + 1e-9):
         raise ConfigError("actuator.current_loop_period", loop.period,
                           f"at most the controller period {L:g} s (an inner loop is faster)")
@@ -243,8 +243,7 @@ def simulate(robot: Robot, controller: Controller, trajectory: Trajectory, durat
     j = 0
     k = 0
     err_max, err_sq = np.zeros(n), np.zeros(n)  # over every sample, whatever log_every
-    gears = getattr(act, "gears", None)
-    on_motor = driven and gears is not None and bool(gears.encoder_on_motor.any())
+    on_motor = driven and act.gears is not None and bool(act.gears.encoder_on_motor.any())
     for k in range(steps):
         q_true = state.q
         t, q_d, qdot_d, u, u_app, e = loop.sample(k, q_true,

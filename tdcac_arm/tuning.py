@@ -67,7 +67,7 @@ def joint_inertia(robot: Robot, q: np.ndarray, data: Any = None) -> np.ndarray:
     """M(q) as the drive sees it at low frequency, kg*m^2 (kg): the rigid-body mass matrix
     plus, on a geared joint (tdcac_arm.gears), the rotor behind the gear, N^2 J_m."""
     M = robot.mass_matrix(q, data)
-    gears = getattr(robot.actuator, "gears", None)
+    gears = robot.actuator.gears
     return M if gears is None else M + np.diag(gears.reflected_inertia)
 
 
